@@ -1,0 +1,1 @@
+"""Coupled quadrotor + arm multibody physics on MuJoCo."""

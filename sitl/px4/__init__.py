@@ -1,0 +1,1 @@
+"""Emulation of PX4 on the Pixhawk: commander, failsafes, controllers, allocator, parameters."""

@@ -1,0 +1,52 @@
+from dataclasses import dataclass
+
+import pytest
+
+from uamctl.config.schema import ConfigError, describe, load_section, param
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Inner:
+    gain: float = param(1.0, unit="1/s", lo=0.0, hi=10.0, doc="a gain")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Outer:
+    name: str = param(doc="name", choices=("a", "b"))
+    count: int = param(3, lo=1, hi=5)
+    vec: tuple[float, float] = param((0.0, 0.0), lo=-1.0, hi=1.0)
+    inner: Inner = param(Inner())
+    items: tuple[Inner, ...] = param(())
+
+
+def test_loads_nested_and_defaults():
+    cfg = load_section(Outer, {"name": "a", "inner": {"gain": 2}, "items": [{"gain": 3.5}]})
+    assert cfg == Outer(name="a", inner=Inner(gain=2.0), items=(Inner(gain=3.5),))
+    assert isinstance(cfg.inner.gain, float)
+
+
+@pytest.mark.parametrize(
+    "raw, message",
+    [
+        ({"name": "a", "cuont": 2}, "unknown key cuont"),
+        ({"name": "a", "inner": {"gian": 1}}, "unknown key inner.gian"),
+        ({"name": "c"}, "name: 'c' is not one of a, b"),
+        ({"name": "a", "count": 9}, "count: 9 is above the maximum 5"),
+        ({"name": "a", "count": 2.5}, "count: expected an integer"),
+        ({"name": "a", "count": True}, "count: expected an integer"),
+        ({"name": "a", "inner": {"gain": -1}}, "inner.gain: -1.0 is below the minimum 0.0 1/s"),
+        ({"name": "a", "inner": {"gain": float("nan")}}, "inner.gain: must be a finite number"),
+        ({"name": "a", "vec": [0.0]}, "vec: expected 2 values, got 1"),
+        ({"name": "a", "items": [{"gain": 11}]}, "items[0].gain: 11.0 is above the maximum"),
+        ({}, "name: missing required key"),
+    ],
+)
+def test_bad_values_name_the_key(raw, message):
+    with pytest.raises(ConfigError) as exc:
+        load_section(Outer, raw)
+    assert message in str(exc.value)
+
+
+def test_describe_generates_reference_rows():
+    rows = {r[0]: r for r in describe(Outer)}
+    assert rows["inner.gain"] == ("inner.gain", "1.0", "1/s", "[0.0, 10.0]", "a gain")

@@ -1,0 +1,3 @@
+from uamctl.cli.main import main
+
+raise SystemExit(main())

@@ -1,0 +1,47 @@
+"""The one entry point, ``uamctl``. Subcommands are thin ``register``/``run`` layers.
+
+Each module listed in ``COMMANDS`` defines ``register(subparsers) -> None`` (adding its parser and
+setting ``func=run``) and ``run(args) -> int``. Modules import their heavy dependencies (MuJoCo,
+matplotlib) inside ``run`` so that ``uamctl --help`` and the companion on a Pi stay light.
+Only this module calls ``asyncio.run()`` (through the subcommand's ``run``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from uamctl.config.schema import ConfigError
+
+# (module, one-line summary). Order = order in --help.
+COMMANDS: tuple[str, ...] = (
+    "uamctl.cli.vehicle",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="uamctl",
+        description="Flight software for an unmanned aerial manipulator (PX4 offboard, GFTSMC/IOHTC).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except ConfigError as exc:
+        print(f"uamctl: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uamctl: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,1 @@
+"""The UAM model: vehicle parameters, arm kinematics and the quadrotor + arm dynamics."""
