@@ -17,6 +17,7 @@ from uamctl.config.schema import ConfigError
 # (module, one-line summary). Order = order in --help.
 COMMANDS: tuple[str, ...] = (
     "uamctl.cli.vehicle",
+    "uamctl.cli.study",
 )
 
 

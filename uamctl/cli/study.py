@@ -1,0 +1,52 @@
+"""``uamctl study NAME|all``: run the papers' experiments on our plant and write a report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from uamctl.config.schema import ConfigError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("study", help="reproduce a source paper's experiment on our plant (report + JSON)")
+    p.add_argument("name", help="study name, or 'all' (see --list)")
+    p.add_argument("--out", type=Path, default=Path("out/study"), help="report directory (default out/study)")
+    p.add_argument("--json", type=Path, help="write metrics JSON here (default OUT/results.json)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--scale", type=float, default=1.0, help="fraction of the paper's duration to run (0-1], for quick looks")
+    p.add_argument("--no-figures", action="store_true", help="skip PNG figures")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from uamctl.study.base import StudyContext
+    from uamctl.study.registry import get_study, study_names
+    from uamctl.study.report import write_report
+
+    names = study_names() if args.name == "all" else [args.name]
+    if not names:
+        print("uamctl: error: no studies are registered", file=sys.stderr)
+        return 2
+    try:
+        studies = [get_study(n) for n in names]
+        ctx = StudyContext(out_dir=args.out, seed=args.seed, duration_scale=args.scale, make_figures=not args.no_figures)
+    except (KeyError, ValueError) as exc:
+        raise ConfigError(str(exc).strip("'\"")) from None
+    results = []
+    t_all = time.perf_counter()
+    for s in studies:
+        print(f"study {s.name}: running ...", flush=True)
+        t0 = time.perf_counter()
+        r = s.run(ctx)
+        r.wall_time_s = time.perf_counter() - t0
+        bad = r.non_finite()
+        status = "ok" if not bad else f"NaN metrics: {', '.join(bad)}"
+        print(f"study {s.name}: {status} in {r.wall_time_s:.1f} s", flush=True)
+        results.append(r)
+    report = write_report(results, args.out, args.json)
+    print(f"report: {report}")
+    print(f"total time: {time.perf_counter() - t_all:.1f} s")
+    return 0 if all(not r.non_finite() for r in results) else 1

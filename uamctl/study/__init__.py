@@ -1,0 +1,1 @@
+"""The source papers' experiments reproduced on uamctl's plant (``uamctl study``)."""

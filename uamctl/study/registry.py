@@ -1,0 +1,23 @@
+"""Study names (part of the CLI) -> study factories. Heavy modules import lazily."""
+
+from __future__ import annotations
+
+import importlib
+
+from uamctl.study.base import Study
+
+# name -> "module:Class"
+STUDIES: dict[str, str] = {}
+
+
+def study_names() -> list[str]:
+    return list(STUDIES)
+
+
+def get_study(name: str) -> Study:
+    try:
+        target = STUDIES[name]
+    except KeyError:
+        raise KeyError(f"unknown study {name!r}; known: {', '.join(STUDIES) or 'none'}, all") from None
+    module, cls = target.split(":")
+    return getattr(importlib.import_module(module), cls)()
