@@ -1,0 +1,1 @@
+"""Autopilot parameter metadata (PX4) shared by the companion and the SITL."""
