@@ -1,0 +1,94 @@
+"""Per-stream real rate and age monitoring.
+
+A stream with a nominal rate ``r`` is *late* when its newest sample is older than
+``max(late_factor / r, min_late_s)`` (or, before its first sample, when that long has passed
+since it was requested plus one second of start-up grace). The link is *degraded* while any
+required stream is late. The measured rate is the count of arrivals in the last ``window_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+
+@dataclass(slots=True)
+class StreamState:
+    name: str
+    msg_id: int
+    expected_hz: float
+    required: bool
+    late_after_s: float
+    requested_s: float = math.nan
+    last_s: float = math.nan
+    count: int = 0
+    late: bool = False
+    late_events: int = 0
+    arrivals: deque[float] = field(default_factory=deque)
+
+    def age_s(self, now_s: float) -> float:
+        return now_s - self.last_s if self.count else math.inf
+
+    def measured_hz(self, now_s: float, window_s: float) -> float:
+        while self.arrivals and self.arrivals[0] < now_s - window_s:
+            self.arrivals.popleft()
+        return len(self.arrivals) / window_s
+
+
+STARTUP_GRACE_S = 1.0
+
+
+@dataclass(slots=True)
+class StreamMonitor:
+    late_factor: float
+    min_late_s: float
+    window_s: float
+    streams: dict[int, StreamState] = field(default_factory=dict)
+
+    def add(self, name: str, msg_id: int, expected_hz: float, required: bool) -> None:
+        late_after = max(self.late_factor / expected_hz, self.min_late_s)
+        self.streams[msg_id] = StreamState(name, msg_id, expected_hz, required, late_after)
+
+    def mark_requested(self, msg_id: int, now_s: float) -> None:
+        s = self.streams.get(msg_id)
+        if s is not None and not math.isfinite(s.requested_s):
+            s.requested_s = now_s
+
+    def on_message(self, msg_id: int, now_s: float) -> StreamState | None:
+        s = self.streams.get(msg_id)
+        if s is None:
+            return None
+        s.last_s = now_s
+        s.count += 1
+        s.arrivals.append(now_s)
+        if len(s.arrivals) > 4 * s.expected_hz * self.window_s + 16:
+            s.arrivals.popleft()
+        return s
+
+    def _deadline(self, s: StreamState) -> float:
+        if s.count:
+            return s.last_s + s.late_after_s
+        if math.isfinite(s.requested_s):
+            return s.requested_s + STARTUP_GRACE_S + s.late_after_s
+        return math.inf
+
+    def next_deadline(self) -> float:
+        return min((self._deadline(s) for s in self.streams.values() if not s.late), default=math.inf)
+
+    def check(self, now_s: float) -> tuple[list[StreamState], list[StreamState]]:
+        """(streams that just became late, streams that just recovered)."""
+        became_late, recovered = [], []
+        for s in self.streams.values():
+            late = now_s >= self._deadline(s)
+            if late and not s.late:
+                s.late = True
+                s.late_events += 1
+                became_late.append(s)
+            elif not late and s.late:
+                s.late = False
+                recovered.append(s)
+        return became_late, recovered
+
+    def late_required(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.streams.values() if s.required and s.late)

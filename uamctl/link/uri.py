@@ -1,0 +1,60 @@
+"""Transport URIs: ``serial:///dev/ttyAMA0:921600``, ``udpin://0.0.0.0:14540``, ``udpout://host:port``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from uamctl.config.schema import ConfigError
+
+SERIAL_BAUDS = (57600, 115200, 230400, 460800, 500000, 921600, 1000000, 1500000, 2000000, 3000000)
+
+
+@dataclass(frozen=True, slots=True)
+class LinkUri:
+    scheme: str          # "serial" | "udpin" | "udpout"
+    host: str = ""       # udp host (bind address for udpin, peer for udpout)
+    port: int = 0
+    device: str = ""     # serial device path
+    baud: int = 0
+
+    def __str__(self) -> str:
+        if self.scheme == "serial":
+            return f"serial://{self.device}:{self.baud}"
+        return f"{self.scheme}://{self.host}:{self.port}"
+
+
+def parse_uri(text: str) -> LinkUri:
+    """Parse a link URI; raise ConfigError naming what is wrong (it is the user's input)."""
+    if "://" not in text:
+        raise ConfigError(f"link URI {text!r}: expected serial://DEVICE:BAUD, udpin://HOST:PORT or udpout://HOST:PORT")
+    scheme, rest = text.split("://", 1)
+    scheme = scheme.lower()
+    if scheme in ("udp", "tcp", "tcpin", "tcpout"):
+        raise ConfigError(f"link URI {text!r}: scheme {scheme}:// is not supported; use udpin:// or udpout://")
+    if scheme == "serial":
+        device, sep, baud_s = rest.rpartition(":")
+        if not sep or not device:
+            raise ConfigError(f"link URI {text!r}: serial URIs need a baud rate, e.g. serial:///dev/ttyAMA0:921600")
+        try:
+            baud = int(baud_s)
+        except ValueError:
+            raise ConfigError(f"link URI {text!r}: baud {baud_s!r} is not an integer") from None
+        if baud not in SERIAL_BAUDS:
+            raise ConfigError(f"link URI {text!r}: baud {baud} is not one PX4 supports ({', '.join(map(str, SERIAL_BAUDS))})")
+        return LinkUri("serial", device=device, baud=baud)
+    if scheme in ("udpin", "udpout"):
+        host, sep, port_s = rest.rpartition(":")
+        if not sep:
+            raise ConfigError(f"link URI {text!r}: expected {scheme}://HOST:PORT")
+        try:
+            port = int(port_s)
+        except ValueError:
+            raise ConfigError(f"link URI {text!r}: port {port_s!r} is not an integer") from None
+        if not 0 <= port <= 65535 or (scheme == "udpout" and port == 0):
+            raise ConfigError(f"link URI {text!r}: port {port} out of range")
+        if not host:
+            host = "0.0.0.0" if scheme == "udpin" else ""
+        if not host:
+            raise ConfigError(f"link URI {text!r}: udpout needs a host")
+        return LinkUri(scheme, host=host, port=port)
+    raise ConfigError(f"link URI {text!r}: unknown scheme {scheme}://")
