@@ -1,0 +1,226 @@
+"""Fusion of PX4's estimator output with its faster attitude and IMU streams, at the control rate.
+
+Inputs (``uamctl.link.telemetry``), each stamped in the companion's clock from the Pixhawk's
+sample time (TIMESYNC):
+
+* LOCAL_POSITION_NED / ODOMETRY (~30-50 Hz): EKF2 position and velocity, NED;
+* ATTITUDE_QUATERNION (50-100 Hz): EKF2 attitude and body rates;
+* HIGHRES_IMU (50-100 Hz): specific force and gyro, body FRD.
+
+Translational state: a linear Kalman filter (filterpy) per axis-triple with state
+``[p_ned, v_ned]`` and the IMU's acceleration ``R·f + g`` as its control input. The filter lives
+at the time of its newest position sample (the estimator's past); a new sample is fused at its
+own sample time after predicting up to it with the buffered IMU. The output at ``now`` is a pure
+forward prediction from the filter time to ``now`` (latency compensation), so a stale sample
+never masquerades as current. Attitude: the newest quaternion rotated forward by the newest gyro
+over its age. Every output carries the age of each input and a validity flag
+(age < the configured maximum and the input seen at least once).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from uamctl.config.schema import param
+from uamctl.link.telemetry import AttitudeSample, ImuSample, PositionSample
+from uamctl.model.vehicle import GRAVITY_M_S2
+
+Vec = np.ndarray
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FusionConfig:
+    position_noise_m: float = param(0.02, unit="m", lo=1e-4, hi=10.0, doc="1-sigma noise of the estimator's position as a measurement")
+    velocity_noise_m_s: float = param(0.05, unit="m/s", lo=1e-4, hi=10.0, doc="1-sigma noise of the estimator's velocity")
+    accel_noise_m_s2: float = param(1.5, unit="m/s²", lo=1e-3, hi=50.0, doc="1-sigma white acceleration error (IMU noise + unmodelled)")
+    max_position_age_s: float = param(0.2, unit="s", lo=0.01, hi=5.0, doc="position older than this is invalid")
+    max_attitude_age_s: float = param(0.1, unit="s", lo=0.005, hi=5.0, doc="attitude older than this is invalid")
+    max_imu_age_s: float = param(0.1, unit="s", lo=0.005, hi=5.0, doc="IMU older than this is not used for prediction")
+    max_prediction_s: float = param(0.25, unit="s", lo=0.0, hi=2.0, doc="never predict further ahead than this")
+    use_imu: bool = param(True, doc="drive the prediction with HIGHRES_IMU acceleration (else constant velocity)")
+
+
+@dataclass(frozen=True, slots=True)
+class FusedState:
+    time_s: float
+    position_ned_m: Vec
+    velocity_ned_m_s: Vec
+    acceleration_ned_m_s2: Vec
+    q_wxyz: Vec
+    angular_velocity_frd_rad_s: Vec
+    position_age_s: float
+    attitude_age_s: float
+    imu_age_s: float
+    position_valid: bool
+    attitude_valid: bool
+    imu_valid: bool
+
+    @property
+    def valid(self) -> bool:
+        return self.position_valid and self.attitude_valid
+
+
+def quat_to_rotation(q: Vec) -> Vec:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def quat_integrate(q: Vec, omega_frd_rad_s: Vec, dt_s: float) -> Vec:
+    """q ⊗ exp(ω·dt/2): rotate by a constant body rate for dt."""
+    angle = float(np.linalg.norm(omega_frd_rad_s)) * dt_s
+    if angle < 1e-12:
+        return q
+    axis = omega_frd_rad_s / np.linalg.norm(omega_frd_rad_s)
+    s = math.sin(angle / 2.0)
+    dq = np.array([math.cos(angle / 2.0), axis[0] * s, axis[1] * s, axis[2] * s])
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = dq
+    out = np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])
+    return out / np.linalg.norm(out)
+
+
+_G_NED = np.array([0.0, 0.0, GRAVITY_M_S2])
+
+
+class StateFusion:
+    def __init__(self, config: FusionConfig | None = None) -> None:
+        self.config = config or FusionConfig()
+        self._kf = self._new_filter()
+        self._filter_time_s = math.nan
+        self._last_position: PositionSample | None = None
+        self._last_attitude: AttitudeSample | None = None
+        self._last_imu: ImuSample | None = None
+        self._imu_accel: deque[tuple[float, Vec]] = deque(maxlen=64)  # (t, accel_ned incl. gravity)
+        self.rejected_out_of_order = 0
+        self.rejected_nonfinite = 0
+
+    def _new_filter(self) -> KalmanFilter:
+        kf = KalmanFilter(dim_x=6, dim_z=6, dim_u=3)
+        kf.H = np.eye(6)
+        c = self.config
+        kf.R = np.diag([c.position_noise_m**2] * 3 + [c.velocity_noise_m_s**2] * 3)
+        kf.P = np.eye(6) * 10.0
+        return kf
+
+    def reset(self) -> None:
+        self.__init__(self.config)  # type: ignore[misc]
+
+    # ---- inputs -----------------------------------------------------------------------------
+    def add(self, sample: object) -> None:
+        if isinstance(sample, PositionSample):
+            self.add_position(sample)
+        elif isinstance(sample, AttitudeSample):
+            self.add_attitude(sample)
+        elif isinstance(sample, ImuSample):
+            self.add_imu(sample)
+
+    def add_imu(self, s: ImuSample) -> None:
+        if not (np.all(np.isfinite(s.accel_frd_m_s2)) and np.all(np.isfinite(s.gyro_frd_rad_s))):
+            self.rejected_nonfinite += 1
+            return
+        self._last_imu = s
+        if self._last_attitude is not None:
+            acc = quat_to_rotation(self._last_attitude.q_wxyz) @ s.accel_frd_m_s2 + _G_NED
+            self._imu_accel.append((s.sample_time_s, acc))
+
+    def add_attitude(self, s: AttitudeSample) -> None:
+        n = float(np.linalg.norm(s.q_wxyz))
+        if not (np.all(np.isfinite(s.q_wxyz)) and abs(n - 1.0) < 0.1 and np.all(np.isfinite(s.angular_velocity_frd_rad_s))):
+            self.rejected_nonfinite += 1
+            return
+        if self._last_attitude is not None and s.sample_time_s < self._last_attitude.sample_time_s:
+            self.rejected_out_of_order += 1
+            return
+        self._last_attitude = s
+
+    def add_position(self, s: PositionSample) -> None:
+        if not (np.all(np.isfinite(s.position_ned_m)) and np.all(np.isfinite(s.velocity_ned_m_s))):
+            self.rejected_nonfinite += 1
+            return
+        z = np.concatenate([s.position_ned_m, s.velocity_ned_m_s])
+        if math.isnan(self._filter_time_s):
+            self._kf.x = z.copy()
+            self._kf.P = np.diag(np.diag(self._kf.R))
+            self._filter_time_s = s.sample_time_s
+        elif s.sample_time_s < self._filter_time_s:
+            self.rejected_out_of_order += 1
+            return
+        else:
+            self._predict_filter_to(s.sample_time_s)
+            self._kf.update(z)
+        self._last_position = s
+
+    def _accel_at(self, t_s: float) -> Vec:
+        if not self.config.use_imu or not self._imu_accel:
+            return np.zeros(3)
+        # newest IMU sample not after t (IMU is zero-order held between samples)
+        best = None
+        for ts, a in reversed(self._imu_accel):
+            if ts <= t_s + 1e-9:
+                best = (ts, a)
+                break
+        if best is None or t_s - best[0] > self.config.max_imu_age_s:
+            return np.zeros(3)
+        return best[1]
+
+    def _transition(self, dt: float) -> tuple[Vec, Vec, Vec]:
+        f = np.eye(6)
+        f[0:3, 3:6] = np.eye(3) * dt
+        b = np.zeros((6, 3))
+        b[0:3] = np.eye(3) * 0.5 * dt * dt
+        b[3:6] = np.eye(3) * dt
+        q_acc = self.config.accel_noise_m_s2**2
+        q = np.zeros((6, 6))
+        q[0:3, 0:3] = np.eye(3) * q_acc * dt**4 / 4
+        q[0:3, 3:6] = q[3:6, 0:3] = np.eye(3) * q_acc * dt**3 / 2
+        q[3:6, 3:6] = np.eye(3) * q_acc * dt**2
+        return f, b, q
+
+    def _predict_filter_to(self, t_s: float) -> None:
+        dt = t_s - self._filter_time_s
+        if dt <= 0:
+            return
+        f, b, q = self._transition(dt)
+        self._kf.predict(u=self._accel_at(self._filter_time_s), B=b, F=f, Q=q)
+        self._filter_time_s = t_s
+
+    # ---- output -----------------------------------------------------------------------------
+    def state(self, now_s: float) -> FusedState:
+        c = self.config
+        pos_age = now_s - self._last_position.sample_time_s if self._last_position else math.inf
+        att_age = now_s - self._last_attitude.sample_time_s if self._last_attitude else math.inf
+        imu_age = now_s - self._last_imu.sample_time_s if self._last_imu else math.inf
+        imu_valid = imu_age <= c.max_imu_age_s
+        if math.isnan(self._filter_time_s):
+            p = v = np.zeros(3)
+            a = np.zeros(3)
+        else:
+            dt = min(max(now_s - self._filter_time_s, 0.0), c.max_prediction_s)
+            a = self._accel_at(now_s) if imu_valid else np.zeros(3)
+            x = self._kf.x.reshape(6)
+            p = x[0:3] + x[3:6] * dt + 0.5 * a * dt * dt
+            v = x[3:6] + a * dt
+        if self._last_attitude is not None:
+            att = self._last_attitude
+            omega = self._last_imu.gyro_frd_rad_s if imu_valid and self._last_imu else att.angular_velocity_frd_rad_s
+            q = quat_integrate(att.q_wxyz, omega, min(max(att_age, 0.0), c.max_prediction_s))
+        else:
+            q = np.array([1.0, 0.0, 0.0, 0.0])
+            omega = np.zeros(3)
+        return FusedState(
+            now_s, p, v, a, q, np.asarray(omega, dtype=float), pos_age, att_age, imu_age,
+            pos_age <= c.max_position_age_s, att_age <= c.max_attitude_age_s, imu_valid)

@@ -1,0 +1,207 @@
+"""Thin asyncio transports for :class:`MavlinkClient`: move bytes, re-arm the timer, nothing else.
+
+``open_link(client, uri, on_events)`` returns a :class:`LinkTransport`. Received bytes go to
+``client.receive_data(data, loop.time())``; after every input or timer the client's frames are
+written and its events handed to ``on_events`` (synchronously, in the event loop, so the
+application sees them before the next control tick). Clock: ``loop.time()`` (monotonic).
+
+- ``udpin://HOST:PORT``: bind and answer whoever sends to us (PX4 SITL sends from 14580 to 14540).
+  Frames queued before the first datagram are dropped and counted (we do not know the peer yet).
+- ``udpout://HOST:PORT``: send to that peer from an ephemeral port.
+- ``serial://DEVICE:BAUD``: raw 8N1, non-blocking writes with a bounded backlog (a stuck UART
+  must not grow memory or block the loop; overflow drops whole frames and counts them).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+import socket
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from uamctl.link.client import MavlinkClient
+from uamctl.link.events import LinkEvent
+from uamctl.link.uri import LinkUri, parse_uri
+
+EventSink = Callable[[list[LinkEvent]], None]
+SERIAL_BACKLOG_BYTES = 8192
+
+
+@dataclass(slots=True)
+class TransportStats:
+    datagrams_in: int = 0
+    datagrams_out: int = 0
+    bytes_out: int = 0
+    dropped_no_peer: int = 0
+    dropped_backlog: int = 0
+    send_errors: int = 0
+
+
+class LinkTransport:
+    def __init__(self, client: MavlinkClient, uri: LinkUri, on_events: EventSink) -> None:
+        self.client = client
+        self.uri = uri
+        self.on_events = on_events
+        self.stats = TransportStats()
+        self._loop = asyncio.get_running_loop()
+        self._timer: asyncio.TimerHandle | None = None
+        self._timer_at = math.inf
+        self._closed = False
+        self._udp: asyncio.DatagramTransport | None = None
+        self._peer: tuple[str, int] | None = None
+        self._serial = None
+        self._fd = -1
+        self._backlog = bytearray()
+        self._writer_on = False
+        self.local_address: tuple[str, int] | None = None
+
+    # ---- lifecycle -------------------------------------------------------------------------
+    async def open(self) -> None:
+        u = self.uri
+        if u.scheme in ("udpin", "udpout"):
+            proto = _Datagram(self)
+            if u.scheme == "udpin":
+                transport, _ = await self._loop.create_datagram_endpoint(
+                    lambda: proto, local_addr=(u.host, u.port), family=socket.AF_INET)
+            else:
+                transport, _ = await self._loop.create_datagram_endpoint(
+                    lambda: proto, remote_addr=(u.host, u.port), family=socket.AF_INET)
+                self._peer = (u.host, u.port)
+            self._udp = transport
+            self.local_address = transport.get_extra_info("sockname")
+        else:
+            import serial  # pyserial: a core dependency
+
+            try:
+                self._serial = serial.Serial(u.device, u.baud, timeout=0, write_timeout=0,
+                                             exclusive=True)
+            except (serial.SerialException, OSError) as exc:
+                raise ConnectionError(f"cannot open {u.device}: {exc}") from None
+            self._fd = self._serial.fileno()
+            os.set_blocking(self._fd, False)
+            self._loop.add_reader(self._fd, self._on_serial_readable)
+        self.service()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        if self._timer is not None:
+            self._timer.cancel()
+        if self._udp is not None:
+            self._udp.close()
+        if self._serial is not None:
+            self._loop.remove_reader(self._fd)
+            if self._writer_on:
+                self._loop.remove_writer(self._fd)
+            self._serial.close()
+
+    # ---- data path -------------------------------------------------------------------------
+    def feed(self, data: bytes) -> None:
+        self.client.receive_data(data, self._loop.time())
+        self.service()
+
+    def service(self) -> None:
+        """Write the client's frames, hand its events out, re-arm its timer."""
+        if self._closed:
+            return
+        self.write_frames(self.client.data_to_send())
+        events = self.client.events()
+        if events:
+            self.on_events(events)
+            self.write_frames(self.client.data_to_send())
+        self._arm_timer()
+
+    def write_frames(self, frames: list[bytes]) -> None:
+        if not frames or self._closed:
+            return
+        if self._udp is not None:
+            if self._peer is None:
+                self.stats.dropped_no_peer += len(frames)
+                return
+            for f in frames:
+                try:
+                    self._udp.sendto(f, self._peer if self.uri.scheme == "udpin" else None)
+                    self.stats.datagrams_out += 1
+                    self.stats.bytes_out += len(f)
+                except OSError:
+                    self.stats.send_errors += 1
+            return
+        for f in frames:
+            if len(self._backlog) + len(f) > SERIAL_BACKLOG_BYTES:
+                self.stats.dropped_backlog += 1
+                continue
+            self._backlog += f
+            self.stats.bytes_out += len(f)
+        self._flush_serial()
+
+    def _flush_serial(self) -> None:
+        if not self._backlog:
+            return
+        try:
+            n = os.write(self._fd, self._backlog)
+        except BlockingIOError:
+            n = 0
+        except OSError:
+            self.stats.send_errors += 1
+            n = len(self._backlog)
+        del self._backlog[:n]
+        if self._backlog and not self._writer_on:
+            self._loop.add_writer(self._fd, self._on_serial_writable)
+            self._writer_on = True
+
+    def _on_serial_writable(self) -> None:
+        self._flush_serial()
+        if not self._backlog:
+            self._loop.remove_writer(self._fd)
+            self._writer_on = False
+
+    def _on_serial_readable(self) -> None:
+        try:
+            data = os.read(self._fd, 4096)
+        except BlockingIOError:
+            return
+        except OSError:
+            data = b""
+        if data:
+            self.feed(data)
+
+    def _arm_timer(self) -> None:
+        at = self.client.next_deadline()
+        if at == self._timer_at and self._timer is not None:
+            return
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        self._timer_at = at
+        if math.isfinite(at):
+            self._timer = self._loop.call_at(at, self._on_timer)
+
+    def _on_timer(self) -> None:
+        self._timer = None
+        self._timer_at = math.inf
+        self.client.handle_timer(self._loop.time())
+        self.service()
+
+
+class _Datagram(asyncio.DatagramProtocol):
+    def __init__(self, link: LinkTransport) -> None:
+        self.link = link
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        link = self.link
+        link.stats.datagrams_in += 1
+        if link.uri.scheme == "udpin" and link._peer != addr:
+            link._peer = addr  # follow PX4 (or the SITL) to wherever it sends from
+        link.feed(data)
+
+    def error_received(self, exc: Exception) -> None:
+        self.link.stats.send_errors += 1
+
+
+async def open_link(client: MavlinkClient, uri: str | LinkUri, on_events: EventSink) -> LinkTransport:
+    link = LinkTransport(client, parse_uri(uri) if isinstance(uri, str) else uri, on_events)
+    await link.open()
+    return link
