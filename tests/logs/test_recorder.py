@@ -1,0 +1,103 @@
+"""The background recorder: never blocks, counts drops, and what it wrote reads back."""
+
+from __future__ import annotations
+
+import io
+import threading
+
+import numpy as np
+from pyulog import ULog
+
+from uamctl.logs.recorder import RecorderConfig, TlogRecorder, ULogRecorder
+from uamctl.logs.tlog import read_tlog
+from uamctl.logs.topics import UAMCTL_TOPICS
+from uamctl.logs.ulog_reader import read_ulog
+from uamctl.logs.ulog_writer import ULogEncoder
+from uamctl.mavlink.codec import MavCodec, message_class
+
+
+class _KeepOpen(io.BytesIO):
+    def close(self) -> None:  # the recorder closes only files it opened; keep the buffer readable
+        pass
+
+
+def _encoder() -> ULogEncoder:
+    return ULogEncoder(UAMCTL_TOPICS, start_timestamp_us=0, parameters={"COM_OF_LOSS_T": 1.0})
+
+
+def test_recorded_flight_reads_back_in_both_readers(tmp_path) -> None:
+    path = tmp_path / "flight.ulg"
+    rec = ULogRecorder(str(path), _encoder(), RecorderConfig(flush_interval_s=0.01), strict=True).start()
+    for i in range(3000):
+        t = 1000 + 4000 * i
+        assert rec.record("uam_loop_timing", t, [0.004, 0.0005 + 1e-7 * i, 1e-5, i // 1000])
+        if i % 250 == 0:
+            rec.event(t, f"step {i}", "INFO")
+    stats = rec.close()
+    assert stats.recorded == 3012 and stats.dropped == 0 and stats.written == 3012
+    ours = read_ulog(str(path))
+    ref = ULog(str(path))
+    lt = ours.topic("uam_loop_timing")
+    assert len(lt) == 3000 and lt.timestamp_us[-1] == 1000 + 4000 * 2999
+    np.testing.assert_array_equal(lt.data["compute_s"], ref.get_dataset("uam_loop_timing").data["compute_s"])
+    assert lt.data["overruns"][-1] == 2
+    assert [s.text for s in ours.logged_strings][:2] == ["step 0", "step 250"]
+    assert ours.sync_count >= 1 and not ours.file_corruption
+
+
+def test_full_queue_drops_without_blocking_and_reports_a_dropout() -> None:
+    out = _KeepOpen()
+    # A long flush interval: the writer does not drain until close(), so the queue fills.
+    rec = ULogRecorder(out, _encoder(), RecorderConfig(queue_records=16, flush_interval_s=10.0)).start()
+    accepted = [rec.record("uam_mode", 1_000_000 + 10_000 * i, [14, 2, 0, False]) for i in range(40)]
+    assert accepted == [True] * 16 + [False] * 24
+    stats = rec.close()
+    assert (stats.recorded, stats.dropped, stats.written) == (16, 24, 16)
+    log = read_ulog(out.getvalue())
+    assert len(log.topic("uam_mode")) == 16
+    assert log.dropouts and log.dropouts[0].duration_ms == (39 - 16) * 10
+    assert any("dropped 24 records" in s.text for s in log.logged_strings)
+
+
+def test_bad_record_is_counted_not_raised() -> None:
+    out = _KeepOpen()
+    rec = ULogRecorder(out, _encoder()).start()
+    assert not rec.record("uam_mode", 1, [14, 2])            # too few values
+    assert not rec.record("uam_mode", 1, [300, 2, 0, False])  # 300 does not fit uint8
+    assert not rec.record("no_such_topic", 1, [])
+    stats = rec.close()
+    assert stats.rejected == 3 and "uam_mode" in stats.last_error or "no_such_topic" in stats.last_error
+
+
+def test_producer_in_another_thread_while_writer_drains() -> None:
+    out = _KeepOpen()
+    rec = ULogRecorder(out, _encoder(), RecorderConfig(flush_interval_s=0.005)).start()
+
+    def produce() -> None:
+        for i in range(20000):
+            rec.record("uam_mode", i + 1, [i % 20, 1, 0, False])
+
+    th = threading.Thread(target=produce)
+    th.start()
+    th.join()
+    stats = rec.close()
+    log = read_ulog(out.getvalue())
+    n = len(log.topic("uam_mode"))
+    assert n == stats.written == 20000 - stats.dropped
+    ts = log.topic("uam_mode").timestamp_us
+    assert np.all(np.diff(ts.astype(np.int64)) > 0)   # order kept
+
+
+def test_tlog_recorder_round_trip() -> None:
+    out = _KeepOpen()
+    codec = MavCodec(1, 195)
+    rec = TlogRecorder(out).start()
+    hb = message_class("HEARTBEAT")(18, 8, 0, 0, 4, 3)
+    frames = [codec.encode(hb) for _ in range(5)]
+    for i, f in enumerate(frames):
+        assert rec.record_frame(1_700_000_000_000_000 + i * 1000, f)
+    rec.close()
+    log = read_tlog(out.getvalue())
+    assert [r.timestamp_us for r in log.records] == [1_700_000_000_000_000 + i * 1000 for i in range(5)]
+    assert [r.frame for r in log.records] == frames
+    assert log.records[0].message.get_type() == "HEARTBEAT" and log.records[0].message.type == 18
