@@ -99,7 +99,7 @@ class MavCodec:
         out: list[MAVLinkMessage] = []
         before_bad_sig = self._mav.signing.reject_count + self._mav.signing.badsig_count
         try:
-            msgs = self._mav.parse_buffer(data) or []
+            msgs = self._parse(data)
         except (MAVError, IndexError, ValueError, TypeError, OverflowError, KeyError) as exc:
             # pymavlink can still raise on pathological frames; drop its buffer and resync.
             self.stats.bad_frames += 1
@@ -121,6 +121,34 @@ class MavCodec:
         if after_bad_sig > before_bad_sig and self.stats.bad_signatures == 0:
             self.stats.bad_signatures += after_bad_sig - before_bad_sig
         self.stats.messages_in += len(out)
+        return out
+
+    def _parse(self, data: bytes) -> list[MAVLinkMessage]:
+        """``parse_buffer``, except that a frame with an unknown message id is not trusted.
+
+        pymavlink returns such a frame as ``UNKNOWN`` without a CRC check (it has no CRC_EXTRA
+        for it), so a false start byte inside garbage swallows the frames that follow and, on a
+        periodic stream, can keep the parser misaligned indefinitely. PX4's C parser fails the
+        CRC of an unknown id instead. Here the frame is counted bad and the parser rescans from
+        the byte after its start marker, which resynchronises on the next real frame.
+        """
+        mav = self._mav
+        out: list[MAVLinkMessage] = []
+        m = mav.parse_char(data)
+        while m is not None:
+            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_UNKNOWN:
+                self.stats.bad_frames += 1
+                self.stats.last_error = "unknown message id (untrusted frame, rescanning)"
+                frame = bytes(m.get_msgbuf())
+                if mav.buf_index >= len(frame):
+                    mav.buf_index -= len(frame) - 1
+                else:  # pymavlink freed its buffer after the frame: put the tail back
+                    mav.buf = bytearray(frame[1:]) + mav.buf[mav.buf_index :]
+                    mav.buf_index = 0
+                mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+            else:
+                out.append(m)
+            m = mav.parse_char(b"")
         return out
 
     def encode(self, msg: MAVLinkMessage, now_unix_s: float | None = None) -> bytes:
