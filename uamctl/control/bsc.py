@@ -1,0 +1,71 @@
+"""BSC — backstepping attitude law (seed 001's baseline; Bouabdallah & Siegwart's form).
+
+Per axis, errors from ``uamctl.control.attitude_common`` (``e1`` attitude, ``e2`` rate):
+
+    z1 = e1,  virtual rate error  z2 = e2 + c1 z1
+    v  = −c1 e2 − z1 − c2 z2  =  −(1 + c1 c2) e1 − (c1 + c2) e2
+
+which makes ``V = (z1² + z2²)/2`` decrease as ``V̇ = −c1 z1² − c2 z2²`` on ``ë1 = v``. Model
+compensation and torque limits as every attitude law. No integral: a constant disturbance leaves
+a steady error ``d / (1 + c1 c2)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.attitude_common import AttitudePlant, attitude_errors, to_torque_command
+from uamctl.control.types import (
+    AngularAccelerationCommand,
+    AttitudeReference,
+    AttitudeState,
+    LawStatus,
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BscGains:
+    c1: float = param(6.0, unit="1/s", lo=0.0, hi=200.0, doc="first backstepping gain")
+    c2: float = param(10.0, unit="1/s", lo=0.0, hi=200.0, doc="second backstepping gain")
+    plant: AttitudePlant = field(default_factory=AttitudePlant)
+
+
+class Bsc:
+    name = "bsc"
+
+    def __init__(self, gains: BscGains | None = None) -> None:
+        self.gains = gains or BscGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self._status = LawStatus()
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def update(
+        self, state: AttitudeState, reference: AttitudeReference, dt_s: float
+    ) -> AngularAccelerationCommand:
+        g = self.gains
+        err = attitude_errors(state, reference, g.plant.error_form)
+        e1, e2 = err.e1, err.e2
+        c1, c2 = g.c1, g.c2
+        z2 = (e2[0] + c1 * e1[0], e2[1] + c1 * e1[1], e2[2] + c1 * e1[2])
+        v = tuple(-c1 * e2[i] - e1[i] - c2 * z2[i] for i in range(3))
+        cmd = to_torque_command(state, err, v, g.plant)  # type: ignore[arg-type]
+        self._updates += 1
+        if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
+            self._saturated_steps += 1
+        self._status = LawStatus(
+            error=e1,
+            error_rate=e2,
+            sliding_variable=z2,
+            output=cmd.angular_acceleration_frd_rad_s2,
+            saturated=cmd.saturated,
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return cmd

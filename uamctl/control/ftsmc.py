@@ -1,0 +1,98 @@
+"""FTSMC — fast terminal sliding-mode position law (seed 000's baseline).
+
+Per NED axis on ``ẍ = u + d``, error ``e = x − x_d``:
+
+    s = ė + β ⌈e⌋^(q/p)
+    u = ẍ_d − β (q/p) |e|^(q/p − 1) ė − k ⌈s⌋^(q/p) − d̂
+
+enforcing ``ṡ = −k ⌈s⌋^(q/p)`` (control-spec §2). On the surface ``|e|`` reaches zero at
+``t_s = |e(0)|^(1−q/p) / (β (1 − q/p))`` (``uamctl.control.sliding.ftsmc_sliding_time``): without
+GFTSMC's linear term ``α e`` it is slower far from and near the origin for the same β.
+The terminal singularity is bounded by the rule of ``uamctl.control.sliding``; the output
+saturates at ``limits``. Defaults share GFTSMC's β and exponent so the two compare like for like.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.gftsmc import check_exponent
+from uamctl.control.limits import AccelerationLimits, limit_acceleration
+from uamctl.control.sliding import sig, terminal
+from uamctl.control.types import (
+    AccelerationCommand,
+    LawStatus,
+    PositionReference,
+    TranslationalState,
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FtsmcGains:
+    beta: float = param(0.6, unit="m^(1-q/p)/s", lo=1e-6, hi=100.0, doc="terminal surface gain β")
+    k: float = param(3.0, unit="(m/s)^(1-q/p)/s", lo=0.0, hi=200.0, doc="terminal reaching gain k")
+    q: int = param(3, lo=1, hi=99, doc="terminal exponent numerator (odd, q < p)")
+    p: int = param(5, lo=1, hi=99, doc="terminal exponent denominator (odd)")
+    terminal_band_m: float = param(
+        0.01, unit="m", lo=1e-12, hi=1.0, doc="ε of the singularity bound (see uamctl.control.sliding)"
+    )
+    limits: AccelerationLimits = field(default_factory=AccelerationLimits)
+
+    def __post_init__(self) -> None:
+        check_exponent(self.q, self.p)
+
+
+class Ftsmc:
+    name = "ftsmc"
+
+    def __init__(self, gains: FtsmcGains | None = None) -> None:
+        self.gains = gains or FtsmcGains()
+        self._r = self.gains.q / self.gains.p
+        self.reset()
+
+    def reset(self) -> None:
+        self._status = LawStatus()
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def _axis(self, e: float, de: float, acc_ref: float, dist: float) -> tuple[float, float, bool]:
+        g = self.gains
+        h, dh, bounded = terminal(e, self._r, g.terminal_band_m)
+        s = de + g.beta * h
+        u = acc_ref - g.beta * dh * de - g.k * sig(s, self._r) - dist
+        return u, s, bounded
+
+    def update(
+        self, state: TranslationalState, reference: PositionReference, dt_s: float
+    ) -> AccelerationCommand:
+        px, py, pz = state.position_ned_m
+        vx, vy, vz = state.velocity_ned_m_s
+        rx, ry, rz = reference.position_ned_m
+        rvx, rvy, rvz = reference.velocity_ned_m_s
+        ax_r, ay_r, az_r = reference.acceleration_ned_m_s2
+        dx, dy, dz = state.disturbance_acceleration_ned_m_s2
+        ex, ey, ez = px - rx, py - ry, pz - rz
+        dex, dey, dez = vx - rvx, vy - rvy, vz - rvz
+        ux, sx, bx = self._axis(ex, dex, ax_r, dx)
+        uy, sy, by = self._axis(ey, dey, ay_r, dy)
+        uz, sz, bz = self._axis(ez, dez, az_r, dz)
+        ax, ay, az, hsat, vsat = limit_acceleration(ux, uy, uz, self.gains.limits)
+        self._updates += 1
+        if hsat or vsat:
+            self._saturated_steps += 1
+        sat3 = (hsat, hsat, vsat)
+        self._status = LawStatus(
+            error=(ex, ey, ez),
+            error_rate=(dex, dey, dez),
+            sliding_variable=(sx, sy, sz),
+            output=(ax, ay, az),
+            saturated=sat3,
+            terminal_bounded=(bx, by, bz),
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return AccelerationCommand((ax, ay, az), sat3)

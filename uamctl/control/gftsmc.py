@@ -1,0 +1,119 @@
+"""GFTSMC — global fast terminal sliding-mode position law (seed 000; the product default).
+
+Per NED axis on the mass-normalised translational dynamics ``ẍ = u + d`` (gravity handled by
+``uamctl.control.thrust``), error ``e = x − x_d`` (measured − desired):
+
+    s = ė + α e + β ⌈e⌋^(q/p)
+    u = ẍ_d − α ė − β (q/p) |e|^(q/p − 1) ė − φ s − γ ⌈s⌋^(q/p) − d̂
+
+which enforces the global fast terminal reaching law ``ṡ = −φ s − γ ⌈s⌋^(q/p)`` (Yu & Man's
+global fast terminal form; control-spec §2, *reconstructed*: the paper's equations (11)–(18)
+were lost in extraction). ``d̂`` is the known feed-forward disturbance acceleration (arm reaction,
+``TranslationalState.disturbance_acceleration_ned_m_s2``). This is seed 000's
+``τ = M(ξ̈_d − …) + Cξ̇ + G`` with ``M = m I``, the gravity part moved into the thrust conversion.
+
+On the surface the error reaches zero at ``t_s = p/(α(p − q)) · ln((α|e(0)|^((p−q)/p) + β)/β)``
+(``uamctl.control.sliding.gftsmc_sliding_time``).
+
+Changes from the paper, for a vehicle that flies: the terminal term's singularity at
+``e = 0, ė ≠ 0`` is bounded by the rule in ``uamctl.control.sliding`` (band ``terminal_band_m``);
+the output saturates at the acceleration the tilted thrust can give (``limits``), and the number
+of saturated updates is reported. The paper's gain table was lost in extraction; the defaults
+below are chosen for this vehicle's actuator limits and a 250 Hz loop behind PX4's attitude loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.limits import AccelerationLimits, limit_acceleration
+from uamctl.control.sliding import sig, terminal
+from uamctl.control.types import (
+    AccelerationCommand,
+    LawStatus,
+    PositionReference,
+    TranslationalState,
+)
+
+
+def check_exponent(q: int, p: int) -> None:
+    """p > q > 0 odd integers (so 0 < q/p < 1 and ⌈·⌋^(q/p) is an odd function)."""
+    if not (p > q > 0 and p % 2 == 1 and q % 2 == 1):
+        raise ValueError(f"need p > q > 0 odd integers, got q={q}, p={p}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GftsmcGains:
+    alpha: float = param(1.2, unit="1/s", lo=1e-6, hi=100.0, doc="linear surface gain α")
+    beta: float = param(0.6, unit="m^(1-q/p)/s", lo=1e-6, hi=100.0, doc="terminal surface gain β")
+    phi: float = param(2.5, unit="1/s", lo=0.0, hi=200.0, doc="linear reaching gain φ")
+    gamma: float = param(1.0, unit="(m/s)^(1-q/p)/s", lo=0.0, hi=200.0, doc="terminal reaching gain γ")
+    q: int = param(3, lo=1, hi=99, doc="terminal exponent numerator (odd, q < p)")
+    p: int = param(5, lo=1, hi=99, doc="terminal exponent denominator (odd)")
+    terminal_band_m: float = param(
+        0.01, unit="m", lo=1e-12, hi=1.0,
+        doc="ε of the singularity bound: |e| < ε uses the C¹ quadratic continuation of ⌈e⌋^(q/p)",
+    )
+    limits: AccelerationLimits = field(default_factory=AccelerationLimits)
+
+    def __post_init__(self) -> None:
+        check_exponent(self.q, self.p)
+
+
+class Gftsmc:
+    """GFTSMC position law; see the module docstring for the equations and changes."""
+
+    name = "gftsmc"
+
+    def __init__(self, gains: GftsmcGains | None = None) -> None:
+        self.gains = gains or GftsmcGains()
+        self._r = self.gains.q / self.gains.p
+        self.reset()
+
+    def reset(self) -> None:
+        self._status = LawStatus()
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def _axis(self, e: float, de: float, acc_ref: float, dist: float) -> tuple[float, float, bool]:
+        g = self.gains
+        r = self._r
+        h, dh, bounded = terminal(e, r, g.terminal_band_m)
+        s = de + g.alpha * e + g.beta * h
+        u = acc_ref - g.alpha * de - g.beta * dh * de - g.phi * s - g.gamma * sig(s, r) - dist
+        return u, s, bounded
+
+    def update(
+        self, state: TranslationalState, reference: PositionReference, dt_s: float
+    ) -> AccelerationCommand:
+        px, py, pz = state.position_ned_m
+        vx, vy, vz = state.velocity_ned_m_s
+        rx, ry, rz = reference.position_ned_m
+        rvx, rvy, rvz = reference.velocity_ned_m_s
+        ax_r, ay_r, az_r = reference.acceleration_ned_m_s2
+        dx, dy, dz = state.disturbance_acceleration_ned_m_s2
+        ex, ey, ez = px - rx, py - ry, pz - rz
+        dex, dey, dez = vx - rvx, vy - rvy, vz - rvz
+        ux, sx, bx = self._axis(ex, dex, ax_r, dx)
+        uy, sy, by = self._axis(ey, dey, ay_r, dy)
+        uz, sz, bz = self._axis(ez, dez, az_r, dz)
+        ax, ay, az, hsat, vsat = limit_acceleration(ux, uy, uz, self.gains.limits)
+        self._updates += 1
+        if hsat or vsat:
+            self._saturated_steps += 1
+        sat3 = (hsat, hsat, vsat)
+        self._status = LawStatus(
+            error=(ex, ey, ez),
+            error_rate=(dex, dey, dez),
+            sliding_variable=(sx, sy, sz),
+            output=(ax, ay, az),
+            saturated=sat3,
+            terminal_bounded=(bx, by, bz),
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return AccelerationCommand((ax, ay, az), sat3)

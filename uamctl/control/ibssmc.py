@@ -1,0 +1,95 @@
+"""IBSSMC — integral backstepping sliding-mode attitude law (seed 001's baseline).
+
+After Falcón, Ríos & Dzul (2019) *(reconstructed: the extracted seed only names it)*. Per axis,
+errors from ``uamctl.control.attitude_common``:
+
+    z1 = e1,  χ = ∫ z1 dt
+    s  = z2 = e2 + c1 z1 + λ χ                 (integral-backstepping virtual-rate error, the sliding variable)
+    v  = −c1 e2 − λ z1 − z1 − c2 s − K σ_υ(s)
+
+so that on ``ë1 = v + d``: ``ṡ = −z1 − c2 s − K σ_υ(s) + d``; with ``V = z1²/2 + s²/2`` the robust
+term ``K σ_υ(s)`` dominates a disturbance ``|d| < K`` outside the boundary layer υ, and the
+integral χ removes the steady error a constant disturbance would leave. Anti-windup: χ is
+clamped to ``±integral_limit`` and frozen while the output is saturated in the direction χ pushes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.attitude_common import (
+    AttitudePlant,
+    attitude_errors,
+    integrate_with_antiwindup,
+    to_torque_command,
+)
+from uamctl.control.types import (
+    AngularAccelerationCommand,
+    AttitudeReference,
+    AttitudeState,
+    LawStatus,
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IbssmcGains:
+    c1: float = param(6.0, unit="1/s", lo=0.0, hi=200.0, doc="backstepping gain on z1")
+    c2: float = param(10.0, unit="1/s", lo=0.0, hi=200.0, doc="backstepping gain on s")
+    lam: float = param(4.0, unit="1/s²", lo=0.0, hi=200.0, doc="integral gain λ")
+    k_switch: float = param(10.0, unit="rad/s²", lo=0.0, hi=1e4, doc="robust gain K")
+    upsilon: float = param(0.05, unit="rad/s", lo=1e-9, hi=10.0, doc="boundary layer of tanh(s/υ)")
+    integral_limit: float = param(0.5, unit="rad·s", lo=0.0, hi=100.0, doc="|χ| bound")
+    plant: AttitudePlant = field(default_factory=AttitudePlant)
+
+
+class Ibssmc:
+    name = "ibssmc"
+
+    def __init__(self, gains: IbssmcGains | None = None) -> None:
+        self.gains = gains or IbssmcGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self._chi = [0.0, 0.0, 0.0]
+        self._status = LawStatus()
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def update(
+        self, state: AttitudeState, reference: AttitudeReference, dt_s: float
+    ) -> AngularAccelerationCommand:
+        g = self.gains
+        err = attitude_errors(state, reference, g.plant.error_form)
+        e1, e2 = err.e1, err.e2
+        chi = self._chi
+        s = [e2[i] + g.c1 * e1[i] + g.lam * chi[i] for i in range(3)]
+        v = tuple(
+            -g.c1 * e2[i] - g.lam * e1[i] - e1[i] - g.c2 * s[i] - g.k_switch * math.tanh(s[i] / g.upsilon)
+            for i in range(3)
+        )
+        cmd = to_torque_command(state, err, v, g.plant)  # type: ignore[arg-type]
+        tq = cmd.torque_frd_nm
+        for i in range(3):
+            # χ enters v as −(c1·λ + c2·λ + …)·χ through s: it pushes the torque against its sign.
+            chi[i] = integrate_with_antiwindup(
+                chi[i], e1[i], dt_s, g.integral_limit, cmd.saturated[i], -math.copysign(1.0, tq[i])
+            )
+        self._updates += 1
+        if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
+            self._saturated_steps += 1
+        self._status = LawStatus(
+            error=e1,
+            error_rate=e2,
+            sliding_variable=(s[0], s[1], s[2]),
+            integral=(chi[0], chi[1], chi[2]),
+            output=cmd.angular_acceleration_frd_rad_s2,
+            saturated=cmd.saturated,
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return cmd

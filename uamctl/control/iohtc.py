@@ -1,0 +1,117 @@
+"""IOHTC — improved optimized homogeneous twisting attitude law (seed 001; the product default).
+
+Per axis on ``ë1 = v + d`` (the attitude error dynamics after model compensation), with
+``e1, e2`` from ``uamctl.control.attitude_common`` (rotation-vector error by default, seed 001's
+Euler form with ``error_form = "euler"``):
+
+    s  = e2 + k e1
+    v  = −k1 |e1|^(1/3) σ_υ(e1) − k2 |s|^(1/2) σ_υ(s) + ϑ
+    ϑ̇  = −k3 σ_υ(e1) − k4 σ_υ(s)                     σ_υ(x) = tanh(x/υ)
+    u  = J (ω̇_ff + v) + ω × Jω − τ_d                  (seed 001 eq. 12, model compensation)
+
+*(reconstructed, control-spec §3, from the paper's two stated changes to TTC: every sign becomes
+σ_υ and e2 becomes the sliding variable s.)* The integral ϑ absorbs a constant matched
+disturbance: at the equilibrium ``e1 = s = 0`` one has ``ϑ = −d`` exactly, no observer needed.
+Without the σ_υ smoothing and with ``k = 0`` the closed loop is homogeneous of degree −1 with
+weights (3, 2, 1), so the settling time scales linearly with the weighted size of the initial
+state; ``k > 0`` and ``υ > 0`` break that only near the origin.
+
+Observed property of this reconstruction, stated so nobody is surprised: inside ``|x| ≲ υ`` the
+σ_υ terms become ``|e1|^(4/3)/υ`` and ``|s|^(3/2)/υ``, so the linearisation at the origin has no
+damping (char. polynomial ``λ³ + (k4/υ)λ + (k3 + k·k4)/υ``): the error settles into a small
+residual oscillation whose size scales with υ instead of converging exactly (the tests measure it).
+
+Changes for a vehicle that flies: the torque is clamped to the plant's limits, ϑ is clamped to
+``±integral_limit`` and frozen while the output is saturated in the direction ϑ pushes it.
+The paper's optimized gains were not published in the extracted text; the defaults are the
+Torres-González set (``k1 = 25 L^(2/3), k2 = 15 L^(1/2), k3 = 2.3 L, k4 = 1.1 L``) at
+``L = 4 rad/s³`` (control-spec §3), with k and υ chosen for this vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.attitude_common import (
+    AttitudePlant,
+    attitude_errors,
+    integrate_with_antiwindup,
+    to_torque_command,
+)
+from uamctl.control.types import (
+    AngularAccelerationCommand,
+    AttitudeReference,
+    AttitudeState,
+    LawStatus,
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IohtcGains:
+    k: float = param(2.0, unit="1/s", lo=0.0, hi=100.0, doc="sliding variable s = e2 + k·e1")
+    k1: float = param(63.0, unit="rad^(2/3)/s²", lo=0.0, hi=1e4, doc="gain of |e1|^(1/3)σ(e1)")
+    k2: float = param(30.0, unit="rad^(1/2)/s^(3/2)", lo=0.0, hi=1e4, doc="gain of |s|^(1/2)σ(s)")
+    k3: float = param(9.2, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(e1)")
+    k4: float = param(4.4, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(s)")
+    upsilon: float = param(0.005, unit="rad", lo=1e-9, hi=1.0, doc="υ of the smooth sign tanh(x/υ)")
+    integral_limit: float = param(60.0, unit="rad/s²", lo=0.0, hi=1e4, doc="|ϑ| bound (largest disturbance acceleration to absorb)")
+    plant: AttitudePlant = field(default_factory=AttitudePlant)
+
+
+class Iohtc:
+    name = "iohtc"
+
+    def __init__(self, gains: IohtcGains | None = None) -> None:
+        self.gains = gains or IohtcGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self._theta = [0.0, 0.0, 0.0]
+        self._status = LawStatus()
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def update(
+        self, state: AttitudeState, reference: AttitudeReference, dt_s: float
+    ) -> AngularAccelerationCommand:
+        g = self.gains
+        err = attitude_errors(state, reference, g.plant.error_form)
+        e1, e2 = err.e1, err.e2
+        ups = g.upsilon
+        th = self._theta
+        v = [0.0, 0.0, 0.0]
+        rates = [0.0, 0.0, 0.0]
+        s3 = [0.0, 0.0, 0.0]
+        for i in range(3):
+            a = e1[i]
+            s = e2[i] + g.k * a
+            sa = math.tanh(a / ups)
+            ss = math.tanh(s / ups)
+            v[i] = -g.k1 * abs(a) ** (1.0 / 3.0) * sa - g.k2 * math.sqrt(abs(s)) * ss + th[i]
+            rates[i] = -g.k3 * sa - g.k4 * ss
+            s3[i] = s
+        cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
+        tq = cmd.torque_frd_nm
+        for i in range(3):
+            th[i] = integrate_with_antiwindup(
+                th[i], rates[i], dt_s, g.integral_limit, cmd.saturated[i], math.copysign(1.0, tq[i])
+            )
+        self._updates += 1
+        if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
+            self._saturated_steps += 1
+        self._status = LawStatus(
+            error=e1,
+            error_rate=e2,
+            sliding_variable=(s3[0], s3[1], s3[2]),
+            integral=(th[0], th[1], th[2]),
+            output=cmd.angular_acceleration_frd_rad_s2,
+            saturated=cmd.saturated,
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return cmd

@@ -1,0 +1,102 @@
+"""Adaptive linear SMC position law (seed 000's SMC baseline, after Lippiello & Ruggiero 2012).
+
+Per NED axis on ``ẍ = u + d``, error ``e = x − x_d``:
+
+    s = ė + λ e
+    u = ẍ_d − λ ė − K sat(s/Φ) − d̂
+    K̇ = ρ |s|          (K ∈ [K0, K_max])
+
+(control-spec §2). The surface is linear, so on it the error decays exponentially
+(``e(t) = e(0)·e^(−λt)``): asymptotic, never finite-time. Anti-windup of the adaptation: K does
+not grow while the output is saturated (a saturated actuator cannot use a larger gain), never
+exceeds ``gain_max``, and does not grow inside ``adaptation_dead_zone`` (set 0 for the paper's
+form; a small positive value stops the drift measurement noise causes). ``reset()`` restores K0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.limits import AccelerationLimits, limit_acceleration
+from uamctl.control.sliding import sat
+from uamctl.control.types import (
+    AccelerationCommand,
+    LawStatus,
+    PositionReference,
+    TranslationalState,
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SmcGains:
+    lam: float = param(1.5, unit="1/s", lo=1e-6, hi=100.0, doc="linear surface gain λ")
+    gain_initial: float = param(2.0, unit="m/s²", lo=0.0, hi=100.0, doc="switching gain K0 at reset")
+    gain_max: float = param(8.0, unit="m/s²", lo=0.0, hi=200.0, doc="bound of the adaptive gain K")
+    adaptation_rate: float = param(0.5, unit="1/s²", lo=0.0, hi=1000.0, doc="ρ in K̇ = ρ|s|")
+    boundary_layer: float = param(0.2, unit="m/s", lo=1e-6, hi=10.0, doc="Φ of sat(s/Φ)")
+    adaptation_dead_zone: float = param(
+        0.0, unit="m/s", lo=0.0, hi=10.0, doc="|s| below this does not adapt K (0 = paper's form)"
+    )
+    limits: AccelerationLimits = field(default_factory=AccelerationLimits)
+
+    def __post_init__(self) -> None:
+        if self.gain_max < self.gain_initial:
+            raise ValueError("gain_max must be >= gain_initial")
+
+
+class AdaptiveSmc:
+    name = "smc"
+
+    def __init__(self, gains: SmcGains | None = None) -> None:
+        self.gains = gains or SmcGains()
+        self.reset()
+
+    def reset(self) -> None:
+        k0 = self.gains.gain_initial
+        self._k = [k0, k0, k0]
+        self._status = LawStatus(adaptive_gain=(k0, k0, k0))
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def update(
+        self, state: TranslationalState, reference: PositionReference, dt_s: float
+    ) -> AccelerationCommand:
+        g = self.gains
+        lam = g.lam
+        inv_phi = 1.0 / g.boundary_layer
+        p = state.position_ned_m
+        v = state.velocity_ned_m_s
+        rp = reference.position_ned_m
+        rv = reference.velocity_ned_m_s
+        ra = reference.acceleration_ned_m_s2
+        d = state.disturbance_acceleration_ned_m_s2
+        k = self._k
+        e = (p[0] - rp[0], p[1] - rp[1], p[2] - rp[2])
+        de = (v[0] - rv[0], v[1] - rv[1], v[2] - rv[2])
+        s = (de[0] + lam * e[0], de[1] + lam * e[1], de[2] + lam * e[2])
+        u = [ra[i] - lam * de[i] - k[i] * sat(s[i] * inv_phi) - d[i] for i in range(3)]
+        ax, ay, az, hsat, vsat = limit_acceleration(u[0], u[1], u[2], g.limits)
+        sat3 = (hsat, hsat, vsat)
+        if dt_s > 0.0:
+            for i in range(3):
+                a = abs(s[i])
+                if not sat3[i] and a > g.adaptation_dead_zone and a == a:
+                    k[i] = min(g.gain_max, k[i] + g.adaptation_rate * a * dt_s)
+        self._updates += 1
+        if hsat or vsat:
+            self._saturated_steps += 1
+        self._status = LawStatus(
+            error=e,
+            error_rate=de,
+            sliding_variable=s,
+            adaptive_gain=(k[0], k[1], k[2]),
+            output=(ax, ay, az),
+            saturated=sat3,
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return AccelerationCommand((ax, ay, az), sat3)

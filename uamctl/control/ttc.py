@@ -1,0 +1,91 @@
+"""TTC — traditional (continuous) twisting attitude law (seed 001's baseline).
+
+Per axis on ``ë1 = v + d``, errors from ``uamctl.control.attitude_common``:
+
+    v  = −k1 ⌈e1⌋^(1/3) − k2 ⌈e2⌋^(1/2) + ϑ
+    ϑ̇  = −k3 ⌈e1⌋^0 − k4 ⌈e2⌋^0                       (⌈x⌋^0 = sign(x), sign(0) = 0)
+
+homogeneous of degree −1 with weights (3, 2, 1) (control-spec §3; Torres-González et al.); the
+model compensation and torque limits are those of every attitude law
+(``attitude_common.to_torque_command``). Defaults: the same gain set as IOHTC (L = 4 rad/s³), so
+the two compare on the same plant with the same gains. ϑ anti-windup as IOHTC.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from uamctl.config.schema import param
+from uamctl.control.attitude_common import (
+    AttitudePlant,
+    attitude_errors,
+    integrate_with_antiwindup,
+    to_torque_command,
+)
+from uamctl.control.sliding import sig, sign
+from uamctl.control.types import (
+    AngularAccelerationCommand,
+    AttitudeReference,
+    AttitudeState,
+    LawStatus,
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TtcGains:
+    k1: float = param(63.0, unit="rad^(2/3)/s²", lo=0.0, hi=1e4, doc="gain of ⌈e1⌋^(1/3)")
+    k2: float = param(30.0, unit="rad^(1/2)/s^(3/2)", lo=0.0, hi=1e4, doc="gain of ⌈e2⌋^(1/2)")
+    k3: float = param(9.2, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on sign(e1)")
+    k4: float = param(4.4, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on sign(e2)")
+    integral_limit: float = param(60.0, unit="rad/s²", lo=0.0, hi=1e4, doc="|ϑ| bound")
+    plant: AttitudePlant = field(default_factory=AttitudePlant)
+
+
+class Ttc:
+    name = "ttc"
+
+    def __init__(self, gains: TtcGains | None = None) -> None:
+        self.gains = gains or TtcGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self._theta = [0.0, 0.0, 0.0]
+        self._status = LawStatus()
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> LawStatus:
+        return self._status
+
+    def update(
+        self, state: AttitudeState, reference: AttitudeReference, dt_s: float
+    ) -> AngularAccelerationCommand:
+        g = self.gains
+        err = attitude_errors(state, reference, g.plant.error_form)
+        e1, e2 = err.e1, err.e2
+        th = self._theta
+        v = [0.0, 0.0, 0.0]
+        rates = [0.0, 0.0, 0.0]
+        for i in range(3):
+            v[i] = -g.k1 * sig(e1[i], 1.0 / 3.0) - g.k2 * sig(e2[i], 0.5) + th[i]
+            rates[i] = -g.k3 * sign(e1[i]) - g.k4 * sign(e2[i])
+        cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
+        tq = cmd.torque_frd_nm
+        for i in range(3):
+            th[i] = integrate_with_antiwindup(
+                th[i], rates[i], dt_s, g.integral_limit, cmd.saturated[i], math.copysign(1.0, tq[i])
+            )
+        self._updates += 1
+        if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
+            self._saturated_steps += 1
+        self._status = LawStatus(
+            error=e1,
+            error_rate=e2,
+            integral=(th[0], th[1], th[2]),
+            output=cmd.angular_acceleration_frd_rad_s2,
+            saturated=cmd.saturated,
+            saturated_steps=self._saturated_steps,
+            updates=self._updates,
+        )
+        return cmd
