@@ -121,7 +121,7 @@ def test_unstuffed_body_is_a_bad_frame():
     assert p.crc16(sdk_bytes[:-2]) == 0x07C9
     parser = p.PacketParser()
     events = parser.feed(sdk_bytes)
-    assert p.BadFrame("stuffing", len(sdk_bytes)) in events
+    assert p.BadFrame("stuffing", len(sdk_bytes), 1) in events
     assert parser.stats.stuffing_errors == 1 and parser.stats.frames == 0
 
 

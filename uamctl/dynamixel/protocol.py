@@ -317,6 +317,8 @@ class BadFrame:
     reason: str
     """``garbage`` (bytes before a header), ``length``, ``crc``, ``stuffing``, ``timeout``."""
     size: int
+    dxl_id: int | None = None
+    """For ``crc``/``stuffing``: the ID field of the rejected frame (a servo answers CRC Error)."""
 
 
 Event = InstructionPacket | StatusPacket | FastStatusPacket | BadFrame
@@ -403,9 +405,9 @@ class PacketParser:
         self._parse(events)
         return events
 
-    def _drop(self, n: int, reason: str, events: list[Event]) -> None:
+    def _drop(self, n: int, reason: str, events: list[Event], dxl_id: int | None = None) -> None:
         del self._buf[:n]
-        events.append(BadFrame(reason, n))
+        events.append(BadFrame(reason, n, dxl_id))
 
     def _parse(self, events: list[Event]) -> None:
         buf = self._buf
@@ -438,7 +440,7 @@ class PacketParser:
             if crc16(frame[:-2]) != (frame[-2] | (frame[-1] << 8)):
                 # Drop only the first byte: a corrupt LEN may have swallowed a good next frame.
                 self.stats.crc_errors += 1
-                self._drop(1, "crc", events)
+                self._drop(1, "crc", events, frame[4])
                 continue
             dxl_id, inst = frame[4], frame[7]
             if inst == STATUS_INSTRUCTION and dxl_id == BROADCAST_ID:
@@ -449,7 +451,7 @@ class PacketParser:
             body = unstuff(frame[7:-2])
             if body is None:
                 self.stats.stuffing_errors += 1
-                self._drop(total, "stuffing", events)
+                self._drop(total, "stuffing", events, dxl_id)
                 continue
             del buf[:total]
             if inst == STATUS_INSTRUCTION:

@@ -1,0 +1,176 @@
+"""Serve a :class:`~sitl.servo.bus.ServoBus` on a pseudo-terminal, like a USB-TTL adapter.
+
+The slave end (``host.path``, or a stable symlink ``link_path`` to it) is what a master opens:
+our asyncio transport, the official ``dynamixel_sdk`` ``PortHandler``, or ``uamctl arm``. The host
+reads the master side, timestamps the bytes with its clock, lets the bus answer and writes each
+reply when the bus says it has fully left the servo (Return Delay Time + air time at the bus
+baud); ``honor_timing=False`` writes at once. A PTY has no baud rate: the timing is emulated.
+
+Two ways to run it — a daemon thread (``start()``/``stop()``, or ``with host:``), or inside an
+asyncio loop (``await host.serve()``, cancelled to stop). Access to the bus is under ``lock``
+so a physics thread can call ``host.voltages(...)`` concurrently. The host keeps its own slave fd
+open so that a master closing the port never turns the PTY master into an EIO busy loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import heapq
+import os
+import select
+import threading
+import time
+import tty
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .bus import ServoBus, TimedReply
+
+
+class PtyServoHost:
+    def __init__(
+        self,
+        bus: ServoBus,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        link_path: str | Path | None = None,
+        honor_timing: bool = True,
+    ) -> None:
+        self.bus = bus
+        self.clock = clock
+        self.honor_timing = honor_timing
+        self.lock = threading.Lock()
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        os.set_blocking(self._master, False)
+        self.slave_path = os.ttyname(self._slave)
+        self.link_path = Path(link_path) if link_path is not None else None
+        if self.link_path is not None:
+            if self.link_path.is_symlink():
+                self.link_path.unlink()
+            elif self.link_path.exists():
+                raise FileExistsError(f"{self.link_path}: exists and is not a symlink; not replacing it")
+            self.link_path.symlink_to(self.slave_path)
+        self._pending: list[tuple[float, int, bytes]] = []
+        self._seq = 0
+        self._thread: threading.Thread | None = None
+        self._wake_r, self._wake_w = os.pipe()
+        self._stop = threading.Event()
+        self.bytes_in = 0
+        self.bytes_out = 0
+        self._closed = False
+
+    @property
+    def path(self) -> str:
+        """The path a master should open."""
+        return str(self.link_path) if self.link_path is not None else self.slave_path
+
+    # --------------------------------------------------------------- physics side (thread-safe)
+    def voltages(self, joint_pos_rad: ArrayLike, joint_vel_rad_s: ArrayLike, now_s: float) -> np.ndarray:
+        with self.lock:
+            return self.bus.voltages(joint_pos_rad, joint_vel_rad_s, now_s)
+
+    # --------------------------------------------------------------- byte pump
+    def _read_master(self) -> None:
+        try:
+            data = os.read(self._master, 65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            return
+        if not data:
+            return
+        self.bytes_in += len(data)
+        now = self.clock()
+        with self.lock:
+            replies: list[TimedReply] = self.bus.handle_bytes(data, now)
+        for r in replies:
+            self._seq += 1
+            heapq.heappush(self._pending, (r.at_s if self.honor_timing else now, self._seq, r.data))
+
+    def _flush_due(self) -> float | None:
+        """Write replies that are due; seconds until the next one (None if none pending)."""
+        while self._pending:
+            at, _, data = self._pending[0]
+            wait = at - self.clock()
+            if wait > 0:
+                return wait
+            heapq.heappop(self._pending)
+            try:
+                os.write(self._master, data)
+                self.bytes_out += len(data)
+            except OSError:
+                pass  # nobody has the port open: the reply is lost, as on a real bus
+        return None
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            wait = self._flush_due()
+            timeout = 0.5 if wait is None else wait
+            readable, _, _ = select.select([self._master, self._wake_r], [], [], timeout)
+            if self._wake_r in readable:
+                os.read(self._wake_r, 64)
+            if self._master in readable:
+                self._read_master()
+
+    def start(self) -> PtyServoHost:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="servo-pty", daemon=True)
+            self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            os.write(self._wake_w, b"x")
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        self.close()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for fd in (self._master, self._slave, self._wake_r, self._wake_w):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        if self.link_path is not None and self.link_path.is_symlink():
+            with contextlib.suppress(OSError):
+                self.link_path.unlink()
+
+    def __enter__(self) -> PtyServoHost:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    async def serve(self) -> None:
+        """Serve from the running asyncio loop until cancelled (then the PTY is closed)."""
+        loop = asyncio.get_running_loop()
+        timer: asyncio.TimerHandle | None = None
+
+        def rearm() -> None:
+            nonlocal timer
+            if timer is not None:
+                timer.cancel()
+                timer = None
+            wait = self._flush_due()
+            if wait is not None:
+                timer = loop.call_later(wait, rearm)
+
+        def on_readable() -> None:
+            self._read_master()
+            rearm()
+
+        loop.add_reader(self._master, on_readable)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            loop.remove_reader(self._master)
+            if timer is not None:
+                timer.cancel()
+            self.close()

@@ -1,0 +1,87 @@
+"""The official dynamixel_sdk (installed, unmodified) drives the emulated servos over a PTY."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from dynamixel_sdk import (
+    COMM_RX_TIMEOUT,
+    COMM_SUCCESS,
+    GroupSyncRead,
+    GroupSyncWrite,
+    PacketHandler,
+    PortHandler,
+)
+
+from sitl.servo.bus import ServoBus
+from sitl.servo.pty_host import PtyServoHost
+from uamctl.dynamixel import control_table as ct
+from uamctl.model.vehicle import load_vehicle
+
+VEH = load_vehicle()
+
+
+@pytest.fixture(params=[1_000_000, 57_600], ids=["1M", "57600"])
+def sdk(request, tmp_path):
+    baud = request.param
+    bus = ServoBus(VEH, bench=True)
+    bus.baud = baud
+    host = PtyServoHost(bus, link_path=tmp_path / "ttyDXL").start()
+    port = PortHandler(host.path)
+    assert port.openPort()
+    assert port.setBaudRate(baud)
+    try:
+        yield port, PacketHandler(2.0), bus
+    finally:
+        port.closePort()
+        host.stop()
+    assert not (tmp_path / "ttyDXL").exists()
+
+
+def test_ping_read_write(sdk):
+    port, ph, bus = sdk
+    for i in (1, 2, 3, 4):
+        assert ph.ping(port, i) == (1060, COMM_SUCCESS, 0)
+    model, result, _ = ph.ping(port, 7)
+    assert result == COMM_RX_TIMEOUT
+    pos, result, error = ph.read4ByteTxRx(port, 2, 132)
+    assert (result, error) == (COMM_SUCCESS, 0)
+    assert pos == round(2048 + 1.45 / ct.POSITION_RAD_PER_TICK)
+    volt, result, _ = ph.read2ByteTxRx(port, 1, 144)
+    assert (volt, result) == (111, COMM_SUCCESS)
+    # EEPROM lock and read-only address: the SDK reports success with ERR = 7 (reference §5).
+    assert ph.write1ByteTxRx(port, 1, 64, 1) == (COMM_SUCCESS, 0)
+    assert ph.write1ByteTxRx(port, 1, 11, 16) == (COMM_SUCCESS, 7)
+    assert ph.write4ByteTxRx(port, 1, 132, 0) == (COMM_SUCCESS, 7)
+    assert ph.write4ByteTxRx(port, 1, 116, 5000) == (COMM_SUCCESS, 4)
+    assert ph.write4ByteTxRx(port, 1, 116, 2100) == (COMM_SUCCESS, 0)
+    assert ph.read4ByteTxRx(port, 1, 116) == (2100, COMM_SUCCESS, 0)
+    assert bus.devices[1].get("Goal Position") == 2100
+
+
+def test_sync_read_sync_write_moves_the_bench_joints(sdk):
+    port, ph, bus = sdk
+    ids = (1, 2, 3)
+    for i in ids:
+        assert ph.write4ByteTxRx(port, i, 112, 200) == (COMM_SUCCESS, 0)  # profile velocity
+        assert ph.write1ByteTxRx(port, i, 64, 1) == (COMM_SUCCESS, 0)
+    goals = {1: 2048 + 200, 2: 2048 + 800, 3: 2048 - 600}
+    gw = GroupSyncWrite(port, ph, 116, 4)
+    for i, g in goals.items():
+        assert gw.addParam(i, list(g.to_bytes(4, "little")))
+    assert gw.txPacket() == COMM_SUCCESS
+    gs = GroupSyncRead(port, ph, 132, 4)
+    for i in ids:
+        assert gs.addParam(i)
+    deadline = time.monotonic() + 3.0
+    while True:
+        assert gs.txRxPacket() == COMM_SUCCESS
+        pos = {i: gs.getData(i, 132, 4) for i in ids}
+        if all(abs(pos[i] - goals[i]) <= 3 for i in ids) or time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    assert all(abs(pos[i] - goals[i]) <= 3 for i in ids), pos
+    assert gs.fastSyncRead() == COMM_SUCCESS
+    assert all(abs(gs.getData(i, 132, 4) - goals[i]) <= 3 for i in ids)
+    assert bus.parser.stats.bad_frames == 0
