@@ -18,6 +18,7 @@ from uamctl.config.schema import ConfigError
 COMMANDS: tuple[str, ...] = (
     "uamctl.cli.vehicle",
     "uamctl.cli.study",
+    "uamctl.cli.params",
 )
 
 
