@@ -61,6 +61,7 @@ MAV_CMD_DO_SET_MODE = 176
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 FORCE_MAGIC = 21196
+MAX_STREAM_REREQUESTS = 3  # a stream PX4 does not have (e.g. no ESTIMATOR_STATUS) stays late
 ATTITUDE_TARGET_RATES_ONLY = 128     # ATTITUDE_IGNORE: body rates + thrust
 POSITION_TARGET_POSITION_YAW = 0b0000_1101_1111_1000  # 3576: ignore V, A, yaw rate (use x,y,z,yaw)
 POSITION_TARGET_POS_VEL_YAW = 0b0000_1101_1100_0000   # 3520: ignore A, yaw rate
@@ -121,7 +122,7 @@ class MavlinkClient:
             if req.rate_hz > 0:
                 self.streams.add(req.name, mid, req.rate_hz, req.required)
         self._streams_requested = False
-        self._stream_ticket: dict[int, int] = {}
+        self._rerequests = 0
         self._next_heartbeat_s = now_s
         self._next_timesync_s = now_s
         self._next_rerequest_s = math.inf
@@ -238,7 +239,8 @@ class MavlinkClient:
 
     def _rerequest_missing_streams(self, now_s: float) -> None:
         missing = [s for s in self.streams.streams.values() if s.count == 0]
-        if missing and self.connected:
+        self._rerequests += 1
+        if missing and self.connected and self._rerequests <= MAX_STREAM_REREQUESTS:
             self._request_streams(now_s, only_missing=True)
         else:
             self._next_rerequest_s = math.inf

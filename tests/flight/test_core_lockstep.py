@@ -1,0 +1,164 @@
+import math
+from dataclasses import replace
+
+import pytest
+from sim_px4 import LAND, LOITER, OFFBOARD, POSCTL, SimPx4, run_lockstep
+
+from uamctl.app_config import FlightConfig
+from uamctl.flight.core import FlightCore
+from uamctl.flight.manager import State
+from uamctl.flight.missions import hover, square
+from uamctl.link.config import DEFAULT_STREAMS
+
+
+def make(mission=None, **control):
+    cfg = FlightConfig()
+    cfg = replace(cfg, control=replace(cfg.control, mode="px4_position", **control),
+                  link=replace(cfg.link, streams=DEFAULT_STREAMS))
+    return FlightCore(cfg, mission or hover(2.0, 3.0), None, 0.0), SimPx4()
+
+
+def states(core):
+    return [t.target for t in core.manager.history]
+
+
+def test_full_flight_happy_path():
+    core, sim = make(square(2.0, 2.0, edge_s=3.0, settle_s=1.0))
+    t = run_lockstep(core, sim, 120.0)
+    assert states(core) == [State.WAIT_HEALTHY, State.PRESTREAM, State.REQUEST_OFFBOARD, State.ARMING,
+                            State.TAKEOFF, State.MISSION, State.LANDING, State.DONE]
+    assert core.manager.success and not sim.armed and sim.landed
+    assert t < 60.0
+    # the PX4-side mode requests we made, in order
+    modes = [m.param2 for _, m in sim.received if m.get_type() == "COMMAND_LONG" and m.command == 176]
+    assert modes == [6.0, 4.0]  # OFFBOARD, then AUTO (LAND sub-mode)
+    # the square was flown: the reference reached (2, 2) relative to take-off
+    n = core.tracking.n
+    assert n > 0
+    assert max(core.tracking.ref[:n, 0]) == pytest.approx(2.0) and max(core.tracking.ref[:n, 1]) == pytest.approx(2.0)
+
+
+def test_setpoints_streamed_before_offboard_request():
+    core, sim = make()
+    run_lockstep(core, sim, 30.0)
+    first_sp = min(t for t, m in sim.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED")
+    first_mode = min(t for t, m in sim.received if m.get_type() == "COMMAND_LONG" and m.command == 176)
+    assert first_mode - first_sp >= 0.5 - 1e-6
+
+
+def test_arm_denied_fails_with_px4_reason_and_never_arms():
+    core, sim = make()
+    sim.deny_arm = True
+    run_lockstep(core, sim, 30.0)
+    assert core.manager.state is State.FAILED
+    assert "Arming denied: Resolve system health failures first" in core.manager.failure
+    assert not sim.armed
+
+
+def test_stale_telemetry_hands_to_px4_hold_and_stops_commanding():
+    core, sim = make(hover(2.0, 30.0))
+    cut_at = []
+
+    def hook(t, core, sim):
+        if core.manager.state is State.MISSION and not cut_at and t > 15:
+            cut_at.append(t)
+            sim.silenced.add(32)  # LOCAL_POSITION_NED stops
+    run_lockstep(core, sim, 22.0, hook=hook)
+    assert cut_at
+    hist = core.manager.history
+    fs = [h for h in hist if h.target is State.FAILSAFE_HOLD][0]
+    assert fs.time_s - cut_at[0] < 0.3  # position max age 0.2 s
+    sps = [t for t, m in sim.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    assert max(sps) <= fs.time_s + 1e-9
+    hold = [m for t, m in sim.received if m.get_type() == "COMMAND_LONG" and m.command == 176 and t >= fs.time_s]
+    assert (hold[0].param2, hold[0].param3) == (4.0, 3.0)  # AUTO.LOITER
+    assert sim.custom_mode == LOITER and sim.armed
+
+
+def test_failsafe_hold_then_lands_and_disarms():
+    core, sim = make(hover(2.0, 30.0))
+    core.manager.config = replace(core.manager.config, failsafe_land_after_s=2.0)
+
+    def hook(t, core, sim):
+        if core.manager.state is State.MISSION and t > 15:
+            sim.silenced.add(32)
+    run_lockstep(core, sim, 80.0, hook=hook)
+    assert states(core)[-3:] == [State.FAILSAFE_HOLD, State.LANDING, State.DONE]
+    assert not sim.armed and sim.landed
+    assert not core.manager.success and "telemetry stale" in core.manager.failure
+
+
+def test_pilot_mode_change_stops_commanding_and_never_fights():
+    core, sim = make(hover(2.0, 30.0))
+    switched = []
+
+    def hook(t, core, sim):
+        if core.manager.state is State.MISSION and not switched and t > 14:
+            switched.append(t)
+            sim.set_mode(POSCTL)  # the pilot flips the mode switch
+    run_lockstep(core, sim, 30.0, hook=hook)
+    assert core.manager.state is State.PILOT
+    cmds_after = [m for t, m in sim.received
+                  if m.get_type() == "COMMAND_LONG" and m.command in (176, 400) and t >= switched[0]]
+    # PX4 reports modes in its 1 Hz HEARTBEAT: we stop at the next one (PX4 ignores offboard
+    # setpoints outside OFFBOARD meanwhile, px4-reference §1.1)
+    sps_after = [t for t, m in sim.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and t > switched[0] + 1.0]
+    assert cmds_after == [] and sps_after == []
+    assert sim.custom_mode == POSCTL and sim.armed
+    # the user asks to resume: OFFBOARD again, hover where we are, then land
+    core.request_resume()
+    run_lockstep(core, sim, 80.0)
+    assert states(core)[-6:] == [State.PILOT, State.REENTER_STREAM, State.REENTER, State.RESUMED,
+                                 State.LANDING, State.DONE]
+    assert not sim.armed
+
+
+def test_stop_request_holds_lands_disarms():
+    core, sim = make(hover(2.0, 60.0))
+
+    def hook(t, core, sim):
+        if core.manager.state is State.MISSION and t > 15:
+            core.request_stop()
+    run_lockstep(core, sim, 80.0, hook=hook)
+    assert states(core)[-4:] == [State.MISSION, State.STOPPING, State.LANDING, State.DONE]
+    modes = [(m.param2, m.param3) for _, m in sim.received if m.get_type() == "COMMAND_LONG" and m.command == 176]
+    assert modes[-2:] == [(4.0, 3.0), (4.0, 6.0)]  # Hold, then Land
+    assert not sim.armed and sim.landed
+
+
+def test_link_cut_in_flight_px4_failsafe_and_core_stops():
+    core, sim = make(hover(2.0, 60.0))
+
+    def hook(t, core, sim):
+        if core.manager.state is State.MISSION and t > 15:
+            sim.mute = True
+    run_lockstep(core, sim, 24.0, hook=hook)
+    # we stop commanding; PX4 on its own falls back to Hold after COM_OF_LOSS_T
+    assert core.manager.state is State.FAILSAFE_HOLD
+    assert sim.custom_mode == LOITER and sim.armed
+
+
+def test_stop_before_takeoff_never_arms():
+    core, sim = make()
+    core.request_stop()
+    run_lockstep(core, sim, 5.0)
+    assert core.manager.state is State.DONE and not sim.armed
+    assert not core.manager.success
+
+
+def test_geofence_violation_holds():
+    from uamctl.flight.missions import Segment, SegmentMission
+    m = SegmentMission("escape", [Segment((0, 0, -2), (12, 0, -2), 6.0)])
+    core, sim = make(m)
+    run_lockstep(core, sim, 40.0)
+    fs = [h for h in core.manager.history if h.target is State.FAILSAFE_HOLD]
+    assert fs and "geofence" in fs[0].detail
+    assert math.isclose(sim.hold_pos[0], 10.0, abs_tol=0.5)
+    assert sim.custom_mode in (LOITER, LAND)
+
+
+def test_offboard_mode_shows():
+    core, sim = make()
+    seen = []
+    run_lockstep(core, sim, 30.0, hook=lambda t, c, s: seen.append(s.custom_mode))
+    assert OFFBOARD in seen and LAND in seen

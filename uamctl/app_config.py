@@ -1,0 +1,90 @@
+"""The flight config: one TOML for ``uamctl fly`` / ``demo`` (vehicle, laws, link, loop, safety, arm).
+
+Every table is declared with :func:`uamctl.config.schema.param`; unknown keys and out-of-range
+values are errors naming the dotted key. The default lives in ``uamctl/data/flight_default.toml``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from uamctl.config.schema import ConfigError, load_section, param
+from uamctl.estimation.fusion import FusionConfig
+from uamctl.flight.manager import ManagerConfig
+from uamctl.flight.safety import SafetyConfig
+from uamctl.link.config import LinkConfig
+
+POSITION_LAWS = ("gftsmc", "ftsmc", "smc", "pid")
+ATTITUDE_LAWS = ("iohtc", "ttc", "pid", "bsc", "ibssmc")
+ARM_LAWS = ("ntsmc", "smc", "ctc", "pid", "abstgsmc")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlConfig:
+    mode: str = param("laws", choices=("laws", "px4_position"), doc="laws: uamctl's laws send body rates + thrust; px4_position: position setpoints for PX4's own controller")
+    position_law: str = param("gftsmc", choices=POSITION_LAWS, doc="outer-loop law (mode = laws)")
+    attitude_law: str = param("iohtc", choices=ATTITUDE_LAWS, doc="inner-loop law (mode = laws)")
+    rate_hz: float = param(250.0, unit="Hz", lo=50.0, hi=500.0, doc="control loop rate")
+    takeoff_altitude_m: float = param(2.0, unit="m", lo=0.5, hi=50.0, doc="take-off height above the take-off point")
+    takeoff_duration_s: float = param(5.0, unit="s", lo=1.0, hi=60.0, doc="minimum-jerk climb duration")
+    takeoff_tolerance_m: float = param(0.15, unit="m", lo=0.02, hi=2.0, doc="take-off is complete within this distance of the target")
+    hover_s: float = param(10.0, unit="s", lo=0.0, hi=3600.0, doc="duration of the hover mission")
+    square_edge_s: float = param(5.0, unit="s", lo=1.0, hi=60.0, doc="time per edge of the square mission")
+    gains_file: str = param("", doc="TOML of law gains (tables named after the laws); empty = the laws' defaults")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ArmRuntimeConfig:
+    enabled: bool = param(False, doc="drive the arm's servos (needs --servo-port)")
+    servo_port: str = param("", doc="serial device of the Dynamixel bus")
+    joint_mode: str = param("position", choices=("position", "pwm"), doc="servo position mode, or PWM with an arm law")
+    arm_law: str = param("ntsmc", choices=ARM_LAWS, doc="arm law in PWM mode")
+    rate_hz: float = param(50.0, unit="Hz", lo=5.0, hi=500.0, doc="arm cycle rate (one sync read + one sync write per cycle)")
+    timeout_s: float = param(0.02, unit="s", lo=0.001, hi=1.0, doc="servo status timeout per sync read")
+    max_consecutive_timeouts: int = param(5, lo=1, hi=1000, doc="this many timeouts in a row → arm fault")
+    max_temperature_c: float = param(70.0, unit="°C", lo=30.0, hi=80.0, doc="servo temperature above this → arm fault")
+    fault_action: str = param("torque_off", choices=("torque_off", "hold"), doc="what the arm does on a fault (the flight continues and lands)")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FlightConfig:
+    vehicle_file: str = param("", doc="vehicle TOML; empty = the default vehicle")
+    control: ControlConfig = param(ControlConfig(), doc="laws and loop")
+    link: LinkConfig = param(LinkConfig(), doc="MAVLink link")
+    safety: SafetyConfig = param(SafetyConfig(), doc="limits")
+    manager: ManagerConfig = param(ManagerConfig(), doc="flight manager timings")
+    fusion: FusionConfig = param(FusionConfig(), doc="state fusion")
+    arm: ArmRuntimeConfig = param(ArmRuntimeConfig(), doc="arm")
+
+
+DEFAULT_CONFIG_RESOURCE = "flight_default.toml"
+
+
+def parse_flight_config(raw: dict[str, Any], source: str) -> FlightConfig:
+    try:
+        cfg = load_section(FlightConfig, raw)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+    return cfg
+
+
+def load_flight_config(path: str | Path | None = None) -> FlightConfig:
+    if path is None:
+        text = resources.files("uamctl.data").joinpath(DEFAULT_CONFIG_RESOURCE).read_text()
+        source = DEFAULT_CONFIG_RESOURCE
+    else:
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except OSError as exc:
+            raise ConfigError(f"{p}: cannot read flight config: {exc.strerror}") from None
+        source = str(p)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+    return parse_flight_config(raw, source)

@@ -1,0 +1,1 @@
+"""Flight: the flight-manager state machine, missions, the control loop, safety and the arm."""

@@ -1,0 +1,294 @@
+"""The flight manager: an explicit state machine, states and transitions as data.
+
+Rules (read these before the table):
+
+1. The manager is pure: ``step(inputs) -> FlightOutput``. It never reads a clock or a socket;
+   the glue gives it a :class:`FlightInputs` snapshot and carries out the requests it returns
+   (mode changes, arm, disarm) and feeds back their outcomes with :meth:`on_command_result`.
+2. In every state, the triggers of that state's row are tried in order; the first that fires
+   wins, so a row lists safety triggers first. Entering a state queues that state's entry
+   requests once.
+3. ``commanding`` is true only in the states of ``_COMMANDING``: setpoints go out only there.
+   Leaving them stops the stream at once (PX4 then applies its own offboard-loss failsafe only if
+   it is still in OFFBOARD, which it is not after our Hold/Land request).
+4. We never fight the pilot: if PX4 leaves OFFBOARD while we command and we did not ask for it,
+   we go to PILOT, stop commanding and send no mode command until the user asks to resume.
+5. Never leave the vehicle armed and uncommanded on our own initiative: every exit from a
+   commanding state is a PX4 mode (Hold or Land) we requested, the pilot's mode, or disarmed.
+   Stop (Ctrl-C/SIGTERM) → Hold → Land → disarm once landed.
+6. Telemetry stale or link degraded, a safety-limit violation, or a lost link while commanding →
+   FAILSAFE_HOLD (we stop commanding and request PX4 Hold; after ``failsafe_land_after_s`` we
+   request Land). If the companion itself dies, PX4's offboard-loss failsafe (COM_OF_LOSS_T,
+   COM_OBL_RC_ACT; no RC → Hold) takes over by itself: no companion code is needed for that.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+
+from uamctl.config.schema import param
+
+
+class State(Enum):
+    CONNECTING = "connecting"
+    WAIT_HEALTHY = "wait_healthy"
+    PRESTREAM = "prestream"
+    REQUEST_OFFBOARD = "request_offboard"
+    ARMING = "arming"
+    TAKEOFF = "takeoff"
+    MISSION = "mission"
+    LANDING = "landing"
+    DISARMING = "disarming"
+    STOPPING = "stopping"
+    FAILSAFE_HOLD = "failsafe_hold"
+    PILOT = "pilot"
+    REENTER_STREAM = "reenter_stream"
+    REENTER = "reenter"
+    RESUMED = "resumed"
+    DONE = "done"
+    FAILED = "failed"
+
+
+TERMINAL = frozenset({State.DONE, State.FAILED})
+# states in which we stream setpoints; IDLE ones stream a zero-thrust proof of life on the ground
+_COMMANDING = frozenset({State.PRESTREAM, State.REQUEST_OFFBOARD, State.ARMING, State.TAKEOFF,
+                         State.MISSION, State.REENTER_STREAM, State.REENTER, State.RESUMED})
+_IDLE_SETPOINT = frozenset({State.PRESTREAM, State.REQUEST_OFFBOARD, State.ARMING})
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ManagerConfig:
+    connect_timeout_s: float = param(30.0, unit="s", lo=1.0, hi=600.0, doc="give up if PX4's heartbeat never comes")
+    health_timeout_s: float = param(60.0, unit="s", lo=1.0, hi=600.0, doc="give up if PX4 never reports healthy (estimator + pre-arm)")
+    prestream_s: float = param(0.5, unit="s", lo=0.05, hi=5.0, doc="stream setpoints this long before asking for OFFBOARD (PX4 needs one within COM_OF_LOSS_T)")
+    step_timeout_s: float = param(5.0, unit="s", lo=0.5, hi=60.0, doc="max time for OFFBOARD / arm to show in PX4's heartbeat")
+    takeoff_timeout_s: float = param(20.0, unit="s", lo=1.0, hi=120.0, doc="max time to reach the take-off altitude")
+    failsafe_land_after_s: float = param(10.0, unit="s", lo=0.0, hi=600.0, doc="after a failsafe Hold, request Land after this long")
+    stop_hold_s: float = param(1.0, unit="s", lo=0.0, hi=30.0, doc="on stop, hold this long before landing")
+    disarm_after_landed_s: float = param(4.0, unit="s", lo=0.5, hi=30.0, doc="landed this long and still armed (PX4 auto-disarm is 2 s) → we disarm")
+    land_timeout_s: float = param(120.0, unit="s", lo=5.0, hi=1200.0, doc="landing that takes longer is reported (PX4 keeps landing)")
+    reentry_hover_s: float = param(5.0, unit="s", lo=0.0, hi=600.0, doc="after a user-requested re-entry, hover this long then land")
+
+
+@dataclass(frozen=True, slots=True)
+class FlightInputs:
+    now_s: float
+    connected: bool = False
+    armed: bool = False
+    in_offboard: bool = False
+    mode_name: str = "UNKNOWN"
+    prearm_ok: bool = False
+    landed: bool = True
+    estimate_valid: bool = False
+    link_degraded: bool = False
+    takeoff_reached: bool = False
+    mission_finished: bool = False
+    safety_violation: str = ""   # from the safety monitor; "" = none
+    stop_requested: bool = False
+    resume_requested: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class Request:
+    """What the glue must send: ``kind`` in {"mode", "arm", "disarm"}; ``mode`` a PX4 mode name."""
+
+    kind: str
+    mode: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    time_s: float
+    source: State
+    target: State
+    trigger: str
+    detail: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class FlightOutput:
+    state: State
+    commanding: bool
+    idle_setpoint: bool
+    requests: tuple[Request, ...]
+    transitions: tuple[Transition, ...]
+
+
+_HOLD = Request("mode", "AUTO.LOITER")
+_LAND = Request("mode", "AUTO.LAND")
+_OFFBOARD = Request("mode", "OFFBOARD")
+_ON_ENTER: dict[State, tuple[Request, ...]] = {
+    State.REQUEST_OFFBOARD: (_OFFBOARD,),
+    State.ARMING: (Request("arm"),),
+    State.LANDING: (_LAND,),
+    State.DISARMING: (Request("disarm"),),
+    State.STOPPING: (_HOLD,),
+    State.FAILSAFE_HOLD: (_HOLD,),
+    State.REENTER: (_OFFBOARD,),
+}
+
+Trigger = Callable[["FlightManager", FlightInputs], "str | bool"]
+
+
+# A trigger returns False (not fired) or True / a detail string (fired).
+_TRIGGERS: dict[str, Trigger] = {
+    "connected": lambda m, i: i.connected,
+    "link_lost": lambda m, i: not i.connected,
+    "stop": lambda m, i: i.stop_requested,
+    "stop_armed": lambda m, i: i.stop_requested and i.armed,
+    "stop_disarmed": lambda m, i: i.stop_requested and not i.armed,
+    "already_armed": lambda m, i: i.armed and "vehicle already armed: uamctl does not take over an armed vehicle",
+    "healthy": lambda m, i: i.connected and i.estimate_valid and i.prearm_ok and not i.link_degraded,
+    "connect_timeout": lambda m, i: m.elapsed(i) >= m.config.connect_timeout_s and "no PX4 heartbeat",
+    "health_timeout": lambda m, i: m.elapsed(i) >= m.config.health_timeout_s and m.health_detail(i),
+    "prestream_done": lambda m, i: m.elapsed(i) >= m.config.prestream_s,
+    "command_failed": lambda m, i: m.command_failure or False,
+    "offboard_active": lambda m, i: i.in_offboard and m.command_ok,
+    "armed_in_offboard": lambda m, i: i.armed and i.in_offboard,
+    "step_timeout": lambda m, i: m.elapsed(i) >= m.config.step_timeout_s and f"PX4 did not confirm within {m.config.step_timeout_s} s (mode {i.mode_name})",
+    "left_offboard": lambda m, i: i.connected and not i.in_offboard and f"PX4 switched to {i.mode_name}",
+    "disarmed": lambda m, i: not i.armed,
+    "telemetry_stale": lambda m, i: (not i.estimate_valid or i.link_degraded) and "telemetry stale or link degraded",
+    "safety": lambda m, i: i.safety_violation or False,
+    "takeoff_reached": lambda m, i: i.takeoff_reached,
+    "takeoff_timeout": lambda m, i: m.elapsed(i) >= m.config.takeoff_timeout_s and "take-off altitude not reached",
+    "mission_finished": lambda m, i: i.mission_finished,
+    "landed_still_armed": lambda m, i: i.armed and m.landed_for(i) >= m.config.disarm_after_landed_s,
+    "land_retry": lambda m, i: m.command_failure and m.elapsed_since_result(i) >= 1.0 or False,
+    "hold_done": lambda m, i: m.elapsed(i) >= m.config.stop_hold_s,
+    "failsafe_land": lambda m, i: m.elapsed(i) >= m.config.failsafe_land_after_s,
+    "resume": lambda m, i: i.resume_requested and i.connected and not i.link_degraded and i.estimate_valid,
+    "reentry_hover_done": lambda m, i: m.elapsed(i) >= m.config.reentry_hover_s,
+}
+
+# The table: for each state, (trigger, next state) in priority order.
+_SAFETY_ROWS: tuple[tuple[str, State], ...] = (
+    ("disarmed", State.FAILED),
+    ("link_lost", State.FAILSAFE_HOLD),
+    ("left_offboard", State.PILOT),
+    ("stop", State.STOPPING),
+    ("telemetry_stale", State.FAILSAFE_HOLD),
+    ("safety", State.FAILSAFE_HOLD),
+)
+TRANSITIONS: dict[State, tuple[tuple[str, State], ...]] = {
+    State.CONNECTING: (("stop", State.DONE), ("connected", State.WAIT_HEALTHY), ("connect_timeout", State.FAILED)),
+    State.WAIT_HEALTHY: (("stop", State.DONE), ("link_lost", State.FAILED), ("already_armed", State.FAILED),
+                         ("healthy", State.PRESTREAM), ("health_timeout", State.FAILED)),
+    State.PRESTREAM: (("stop", State.DONE), ("link_lost", State.FAILED), ("already_armed", State.FAILED),
+                      ("telemetry_stale", State.FAILED), ("prestream_done", State.REQUEST_OFFBOARD)),
+    State.REQUEST_OFFBOARD: (("stop", State.DONE), ("link_lost", State.FAILED), ("command_failed", State.FAILED),
+                             ("offboard_active", State.ARMING), ("step_timeout", State.FAILED)),
+    State.ARMING: (("stop_armed", State.DISARMING), ("stop_disarmed", State.DONE), ("link_lost", State.FAILED),
+                   ("command_failed", State.FAILED), ("left_offboard", State.FAILED),
+                   ("armed_in_offboard", State.TAKEOFF), ("step_timeout", State.FAILED)),
+    State.TAKEOFF: _SAFETY_ROWS + (("takeoff_reached", State.MISSION), ("takeoff_timeout", State.FAILSAFE_HOLD)),
+    State.MISSION: _SAFETY_ROWS + (("mission_finished", State.LANDING),),
+    State.RESUMED: _SAFETY_ROWS + (("reentry_hover_done", State.LANDING),),
+    State.REENTER: (("disarmed", State.FAILED), ("link_lost", State.FAILSAFE_HOLD), ("stop", State.STOPPING),
+                    ("command_failed", State.PILOT), ("offboard_active", State.RESUMED),
+                    ("step_timeout", State.PILOT)),
+    State.STOPPING: (("disarmed", State.DONE), ("hold_done", State.LANDING)),
+    State.FAILSAFE_HOLD: (("disarmed", State.FAILED), ("stop", State.LANDING), ("failsafe_land", State.LANDING)),
+    State.LANDING: (("disarmed", State.DONE), ("landed_still_armed", State.DISARMING), ("land_retry", State.LANDING)),
+    State.DISARMING: (("disarmed", State.DONE), ("command_failed", State.LANDING)),
+    State.PILOT: (("disarmed", State.DONE), ("stop", State.DONE), ("resume", State.REENTER_STREAM)),
+    State.REENTER_STREAM: (("disarmed", State.FAILED), ("link_lost", State.PILOT), ("stop", State.PILOT),
+                           ("prestream_done", State.REENTER)),
+    State.DONE: (),
+    State.FAILED: (),
+}
+
+
+@dataclass
+class FlightManager:
+    config: ManagerConfig = field(default_factory=ManagerConfig)
+    state: State = State.CONNECTING
+    entered_s: float = math.nan
+    # outcome of the newest request sent in this state
+    command_ok: bool = False
+    command_failure: str = ""
+    result_s: float = math.nan
+    landed_since_s: float = math.nan
+    mission_completed: bool = False
+    failure: str = ""
+    history: list[Transition] = field(default_factory=list)
+    _pending: list[Request] = field(default_factory=list)
+
+    # ---- helpers used by the triggers ------------------------------------------------------
+    def elapsed(self, i: FlightInputs) -> float:
+        return i.now_s - self.entered_s
+
+    def elapsed_since_result(self, i: FlightInputs) -> float:
+        return i.now_s - self.result_s if math.isfinite(self.result_s) else 0.0
+
+    def landed_for(self, i: FlightInputs) -> float:
+        return i.now_s - self.landed_since_s if math.isfinite(self.landed_since_s) else 0.0
+
+    @staticmethod
+    def health_detail(i: FlightInputs) -> str:
+        missing = [name for name, ok in (("estimate", i.estimate_valid), ("pre-arm checks", i.prearm_ok),
+                                         ("streams", not i.link_degraded)) if not ok]
+        return "PX4 not healthy: " + ", ".join(missing) if missing else "PX4 not healthy"
+
+    @property
+    def success(self) -> bool:
+        return self.state is State.DONE and self.mission_completed and not self.failure
+
+    @property
+    def terminal(self) -> bool:
+        return self.state in TERMINAL
+
+    # ---- the machine -----------------------------------------------------------------------
+    def on_command_result(self, request: Request, ok: bool, reason: str, now_s: float) -> None:
+        """Outcome of a request this manager made (ignored if it belongs to an earlier state)."""
+        if request not in _ON_ENTER.get(self.state, ()) and not (self.state is State.LANDING and request == _LAND):
+            return
+        self.result_s = now_s
+        if ok:
+            self.command_ok, self.command_failure = True, ""
+        else:
+            self.command_ok, self.command_failure = False, reason or "denied"
+
+    def _enter(self, target: State, i: FlightInputs, trigger: str, detail: str) -> None:
+        tr = Transition(i.now_s, self.state, target, trigger, detail)
+        self.history.append(tr)
+        if self.state is State.MISSION and target is State.LANDING and trigger == "mission_finished":
+            self.mission_completed = True
+        if target is State.FAILED and not self.failure:
+            self.failure = f"{self.state.value}: {detail or trigger}"
+        if target is State.FAILSAFE_HOLD or target is State.PILOT:
+            self.failure = self.failure or f"{self.state.value}: {detail or trigger}"
+        self.state = target
+        self.entered_s = i.now_s
+        self.command_ok, self.command_failure, self.result_s = False, "", math.nan
+        self._pending.extend(_ON_ENTER.get(target, ()))
+
+    def step(self, i: FlightInputs) -> FlightOutput:
+        if math.isnan(self.entered_s):
+            self.entered_s = i.now_s
+        if i.landed and i.armed:
+            if math.isnan(self.landed_since_s):
+                self.landed_since_s = i.now_s
+        else:
+            self.landed_since_s = math.nan
+        start = len(self.history)
+        for _ in range(4):  # a few chained transitions per step at most
+            fired = None
+            for trigger, target in TRANSITIONS[self.state]:
+                result = _TRIGGERS[trigger](self, i)
+                if result:
+                    fired = (trigger, target, result if isinstance(result, str) else "")
+                    break
+            if fired is None:
+                break
+            trigger, target, detail = fired
+            if target is self.state:  # a retry: re-enter to re-send the entry requests
+                self._enter(target, i, trigger, detail)
+                break
+            self._enter(target, i, trigger, detail)
+        requests, self._pending = tuple(self._pending), []
+        return FlightOutput(self.state, self.state in _COMMANDING, self.state in _IDLE_SETPOINT,
+                            requests, tuple(self.history[start:]))

@@ -1,0 +1,224 @@
+"""Missions: what the vehicle flies between take-off and landing, as position references.
+
+Every mission is relative to the take-off point (``origin_ned_m``: where the vehicle was when
+the take-off began, at ground level) and gives, for a mission time ``t``, a
+:class:`~uamctl.control.types.PositionReference` whose velocity and acceleration are the exact
+derivatives of its position (the laws use them as feed-forward). ``duration_s`` is when it ends;
+after that the last reference holds. Arm/gripper targets ride along for pick-and-place.
+
+Segments are minimum-jerk (quintic) blends, so position, velocity and acceleration are
+continuous: a square's corners are rest-to-rest stops, not steps.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from uamctl.config.schema import ConfigError
+from uamctl.control.types import PositionReference
+
+Vec3 = tuple[float, float, float]
+
+
+def _quintic(s: float) -> tuple[float, float, float]:
+    """Minimum-jerk blend 0→1 on s in [0, 1]: value, d/ds, d²/ds²."""
+    s = min(max(s, 0.0), 1.0)
+    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4, 60 * s - 180 * s**2 + 120 * s**3)
+
+
+@dataclass(frozen=True, slots=True)
+class ArmTarget:
+    """Joint targets (rad) and gripper command for a mission phase; None = leave as is."""
+
+    joints_rad: tuple[float, ...] | None = None
+    gripper_closed: bool | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    start_ned_m: Vec3
+    end_ned_m: Vec3
+    duration_s: float
+    arm: ArmTarget = ArmTarget()
+    yaw_rad: float = 0.0
+
+
+class SegmentMission:
+    """A chain of rest-to-rest minimum-jerk segments (a hover is a zero-length segment)."""
+
+    def __init__(self, name: str, segments: list[Segment]) -> None:
+        if not segments:
+            raise ValueError("a mission needs at least one segment")
+        self.name = name
+        self.segments = segments
+        self._starts: list[float] = []
+        t = 0.0
+        for seg in segments:
+            self._starts.append(t)
+            t += seg.duration_s
+        self.duration_s = t
+
+    def _find(self, t_s: float) -> tuple[Segment, float]:
+        for seg, t0 in zip(reversed(self.segments), reversed(self._starts), strict=False):
+            if t_s >= t0:
+                return seg, t_s - t0
+        return self.segments[0], 0.0
+
+    def reference(self, t_s: float, origin_ned_m: Vec3) -> PositionReference:
+        seg, tau = self._find(t_s)
+        T = seg.duration_s
+        if T <= 0:
+            s, ds, dds = 1.0, 0.0, 0.0
+        else:
+            s, ds, dds = _quintic(tau / T)
+            ds, dds = ds / T, dds / T**2
+        d = [e - b for b, e in zip(seg.start_ned_m, seg.end_ned_m, strict=False)]
+        pos = tuple(o + b + di * s for o, b, di in zip(origin_ned_m, seg.start_ned_m, d, strict=False))
+        vel = tuple(di * ds for di in d)
+        acc = tuple(di * dds for di in d)
+        return PositionReference(pos, vel, acc, seg.yaw_rad, 0.0)  # type: ignore[arg-type]
+
+    def arm_target(self, t_s: float) -> ArmTarget:
+        return self._find(t_s)[0].arm
+
+
+class SpiralMission:
+    """Seed 000's spiral: radius ``radius_m`` around the take-off point, climbing ``climb_m``."""
+
+    name = "spiral"
+
+    def __init__(self, altitude_m: float, radius_m: float = 1.0, period_s: float = 10.0,
+                 turns: float = 2.0, climb_m: float = 1.0, entry_s: float = 4.0) -> None:
+        self.altitude_m, self.radius_m, self.period_s = altitude_m, radius_m, period_s
+        self.climb_m, self.entry_s = climb_m, entry_s
+        self.spiral_s = turns * period_s
+        self._entry = SegmentMission("spiral-entry", [Segment((0, 0, -altitude_m), (radius_m, 0, -altitude_m), entry_s)])
+        self.duration_s = entry_s + self.spiral_s + 2.0
+
+    def reference(self, t_s: float, origin_ned_m: Vec3) -> PositionReference:
+        if t_s < self.entry_s:
+            return self._entry.reference(t_s, origin_ned_m)
+        tau = min(t_s - self.entry_s, self.spiral_s)
+        moving = t_s - self.entry_s < self.spiral_s
+        w = 2 * math.pi / self.period_s
+        # speed ramps in with a quintic over the first period so the start is rest-to-rest
+        r, vz = self.radius_m, self.climb_m / self.spiral_s
+        x = origin_ned_m[0] + r * math.cos(w * tau)
+        y = origin_ned_m[1] + r * math.sin(w * tau)
+        z = origin_ned_m[2] - self.altitude_m - vz * tau
+        if not moving:
+            return PositionReference((x, y, z))
+        vel = (-r * w * math.sin(w * tau), r * w * math.cos(w * tau), -vz)
+        acc = (-r * w * w * math.cos(w * tau), -r * w * w * math.sin(w * tau), 0.0)
+        return PositionReference((x, y, z), vel, acc)
+
+    def arm_target(self, t_s: float) -> ArmTarget:
+        return ArmTarget()
+
+
+def hover(altitude_m: float, duration_s: float = 10.0) -> SegmentMission:
+    p = (0.0, 0.0, -altitude_m)
+    return SegmentMission("hover", [Segment(p, p, duration_s)])
+
+
+def square(altitude_m: float = 2.0, side_m: float = 2.0, edge_s: float = 5.0, settle_s: float = 3.0) -> SegmentMission:
+    """Seed 000's flight: a square of ``side_m`` at ``altitude_m`` (corners (0,0), (s,0), (s,s), (0,s))."""
+    z = -altitude_m
+    corners = [(0.0, 0.0, z), (side_m, 0.0, z), (side_m, side_m, z), (0.0, side_m, z), (0.0, 0.0, z)]
+    segs = [Segment(corners[0], corners[0], settle_s)]
+    for a, b in zip(corners, corners[1:], strict=False):
+        segs.append(Segment(a, b, edge_s))
+    segs.append(Segment(corners[0], corners[0], settle_s))
+    return SegmentMission("square", segs)
+
+
+def pick_and_place(altitude_m: float, object_ned_m: Vec3, object_top_m: float, place_ned_m: Vec3,
+                   reach_joints_rad: tuple[float, ...], stow_joints_rad: tuple[float, ...],
+                   reach_below_body_m: float, transit_s: float = 6.0) -> SegmentMission:
+    """Fly over the object, descend until the lowered gripper reaches it, grasp, lift, carry,
+    lower, release, return. ``reach_below_body_m`` is how far below the body origin the
+    fingertips are with the arm at ``reach_joints_rad``."""
+    cruise = -altitude_m
+    grasp_z = -(object_top_m + reach_below_body_m)
+    ox, oy, _ = object_ned_m
+    px, py, _ = place_ned_m
+    home = (0.0, 0.0, cruise)
+    over_obj = (ox, oy, cruise)
+    at_obj = (ox, oy, grasp_z)
+    over_place = (px, py, cruise)
+    at_place = (px, py, grasp_z)
+    stow, reach = ArmTarget(stow_joints_rad, False), ArmTarget(reach_joints_rad, False)
+    hold = ArmTarget(reach_joints_rad, True)
+    segs = [
+        Segment(home, home, 2.0, stow),
+        Segment(home, over_obj, transit_s, stow),
+        Segment(over_obj, over_obj, 3.0, reach),          # lower the arm
+        Segment(over_obj, at_obj, 4.0, reach),
+        Segment(at_obj, at_obj, 2.0, hold),               # close the gripper
+        Segment(at_obj, over_obj, 4.0, hold),             # lift
+        Segment(over_obj, over_place, transit_s, hold),   # carry
+        Segment(over_place, at_place, 4.0, hold),
+        Segment(at_place, at_place, 2.0, reach),          # release
+        Segment(at_place, over_place, 3.0, reach),
+        Segment(over_place, over_place, 2.0, stow),
+        Segment(over_place, home, transit_s, stow),
+        Segment(home, home, 2.0, stow),
+    ]
+    return SegmentMission("pick-and-place", segs)
+
+
+def waypoint_file(path: str | Path, hold_s: float = 2.0) -> SegmentMission:
+    """CSV with a header ``t,x,y,z[,yaw]`` (s, m NED relative to take-off, rad): rest-to-rest
+    segments between successive waypoints, each taking the time between their ``t``."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read waypoint file: {exc.strerror}") from None
+    rows = list(csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
+    if not rows:
+        raise ConfigError(f"{p}: empty waypoint file")
+    header = [h.strip().lower() for h in rows[0]]
+    for need in ("t", "x", "y", "z"):
+        if need not in header:
+            raise ConfigError(f"{p}: line 1: header needs columns t,x,y,z[,yaw], got {','.join(header)}")
+    pts = []
+    for n, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ConfigError(f"{p}: line {n}: expected {len(header)} values, got {len(row)}")
+        try:
+            vals = {h: float(v) for h, v in zip(header, row, strict=False)}
+        except ValueError:
+            raise ConfigError(f"{p}: line {n}: not a number in {row}") from None
+        if not all(math.isfinite(v) for v in vals.values()):
+            raise ConfigError(f"{p}: line {n}: non-finite value")
+        if pts and vals["t"] <= pts[-1][0]:
+            raise ConfigError(f"{p}: line {n}: time {vals['t']} does not increase")
+        if vals["z"] > 0.0:
+            raise ConfigError(f"{p}: line {n}: z = {vals['z']} is below the take-off point (NED: up is negative)")
+        pts.append((vals["t"], (vals["x"], vals["y"], vals["z"]), vals.get("yaw", 0.0)))
+    if not pts:
+        raise ConfigError(f"{p}: no waypoints")
+    segs = [Segment(pts[0][1], pts[0][1], hold_s, yaw_rad=pts[0][2])]
+    for (t0, a, _), (t1, b, yaw) in zip(pts, pts[1:], strict=False):
+        segs.append(Segment(a, b, t1 - t0, yaw_rad=yaw))
+    segs.append(Segment(pts[-1][1], pts[-1][1], hold_s, yaw_rad=pts[-1][2]))
+    return SegmentMission(p.stem, segs)
+
+
+class Takeoff:
+    """Climb from the ground point to ``altitude_m`` above it in ``duration_s`` (minimum jerk)."""
+
+    def __init__(self, altitude_m: float, duration_s: float) -> None:
+        self._m = SegmentMission("takeoff", [Segment((0, 0, 0), (0, 0, -altitude_m), duration_s)])
+        self.duration_s = duration_s
+        self.altitude_m = altitude_m
+
+    def reference(self, t_s: float, origin_ned_m: Vec3) -> PositionReference:
+        return self._m.reference(t_s, origin_ned_m)
+
+
+MISSION_NAMES = ("hover", "square", "spiral", "pick-and-place")
