@@ -16,7 +16,6 @@ float32 round-trips through a Python float. No PX4 parameter uses those values.
 
 from __future__ import annotations
 
-import math
 import struct
 import zlib
 from collections.abc import Sequence
@@ -30,16 +29,23 @@ HASH_CHECK_NAME = "_HASH_CHECK"
 HASH_CHECK_INDEX = 0xFFFF
 
 
+class SetResult(Protocol):
+    ok: bool
+    message: str
+
+
 class ParamBackend(Protocol):
-    """The parameter store as the PARAM protocol sees it (adapted from ``sitl.px4.params``)."""
+    """The parameter store as the PARAM protocol sees it (``sitl.px4.params.ParamStore``)."""
 
     def names(self) -> Sequence[str]: ...            # index order
 
-    def get(self, name: str) -> float | int: ...     # KeyError if unknown
+    def get(self, name: str) -> float | int: ...
 
-    def is_int(self, name: str) -> bool: ...
+    def type_of(self, name: str) -> int: ...         # MAV_PARAM_TYPE_INT32 or _REAL32
 
-    def set(self, name: str, value: float | int) -> float | int: ...  # returns the stored value; ValueError if refused
+    def set(self, name: str, value: float | int, mav_param_type: int) -> SetResult: ...
+
+    def hash_check(self) -> int: ...
 
 
 def int_to_float_bytewise(value: int) -> float:
@@ -64,9 +70,10 @@ def value_bytes(value: float | int, is_int: bool) -> bytes:
 
 
 def param_hash(params: ParamBackend) -> int:
+    """PX4 ``param_hash_check()`` computed from the backend's names, types and values."""
     crc = 0
     for name in params.names():
-        is_int = params.is_int(name)
+        is_int = int(params.type_of(name)) == MAV_PARAM_TYPE_INT32
         crc = crc32part(name.encode("ascii"), crc)
         crc = crc32part(value_bytes(params.get(name), is_int), crc)
     return crc
@@ -79,16 +86,11 @@ def encode_value(value: float | int, is_int: bool) -> tuple[float, int]:
     return float(value), MAV_PARAM_TYPE_REAL32
 
 
-def decode_set_value(param_value: float, param_type: int, is_int: bool) -> float | int | None:
-    """The value a PARAM_SET carries, or ``None`` if its type does not match the parameter."""
-    if is_int:
-        if param_type != MAV_PARAM_TYPE_INT32:
-            return None
+def decode_set_value(param_value: float, param_type: int) -> float | int:
+    """The value a PARAM_SET carries, decoded by the type the *message* declares."""
+    if param_type == MAV_PARAM_TYPE_INT32:
         return float_to_int_bytewise(param_value)
-    if param_type != MAV_PARAM_TYPE_REAL32 or not math.isfinite(param_value):
-        return None
-    # PX4 stores a float32.
-    return struct.unpack("<f", struct.pack("<f", param_value))[0]
+    return param_value
 
 
 def param_id_str(raw: str | bytes) -> str:

@@ -603,7 +603,7 @@ class Px4MavlinkServer:
 
     # ----------------------------------------------------------------- params
     def _param_value(self, name: str, index: int, count: int) -> M.MAVLink_message:
-        is_int = self.params.is_int(name)
+        is_int = int(self.params.type_of(name)) == pp.MAV_PARAM_TYPE_INT32
         value, ptype = pp.encode_value(self.params.get(name), is_int)
         return M.MAVLink_param_value_message(name.encode("ascii"), value, ptype, count, index)
 
@@ -625,7 +625,7 @@ class Px4MavlinkServer:
                 self._param_due_s = math.inf
                 return
             if idx == -1:
-                value = pp.uint_to_float_bytewise(pp.param_hash(self.params))
+                value = pp.uint_to_float_bytewise(self.params.hash_check())
                 self._send(M.MAVLink_param_value_message(pp.HASH_CHECK_NAME.encode(), value, pp.MAV_PARAM_TYPE_UINT32, count, pp.HASH_CHECK_INDEX), now_s)
             else:
                 self._send(self._param_value(names[idx], idx, count), now_s)
@@ -646,7 +646,7 @@ class Px4MavlinkServer:
         else:
             name = pp.param_id_str(msg.param_id)
             if name == pp.HASH_CHECK_NAME:
-                value = pp.uint_to_float_bytewise(pp.param_hash(self.params))
+                value = pp.uint_to_float_bytewise(self.params.hash_check())
                 self._send(M.MAVLink_param_value_message(name.encode(), value, pp.MAV_PARAM_TYPE_UINT32, len(names), pp.HASH_CHECK_INDEX), now_s)
                 return
             try:
@@ -669,18 +669,12 @@ class Px4MavlinkServer:
             self.stats.param_errors += 1
             self._statustexts([(Severity.ERROR, f"[pm] unknown param: {name}")])
             return
-        is_int = self.params.is_int(name)
-        value = pp.decode_set_value(msg.param_value, msg.param_type, is_int)
-        if value is None:
+        result = self.params.set(name, pp.decode_set_value(msg.param_value, msg.param_type), msg.param_type)
+        if not result.ok:
+            # PX4 answers a refused PARAM_SET with a text only; the client's retry times out.
             self.stats.param_errors += 1
-            self._statustexts([(Severity.ERROR, f"[pm] param types mismatch param: {name}")])
+            self._statustexts([(Severity.INFO, result.message)])
             return
-        try:
-            self.params.set(name, value)
-        except ValueError as exc:
-            self.stats.param_errors += 1
-            self._statustexts([(Severity.ERROR, f"[pm] {name}: {exc}")])
-        # Echo the value now in force (the new one, or the old one if it was refused).
         self._send(self._param_value(name, index, len(names)), now_s)
 
     # ----------------------------------------------------------------- small protocols

@@ -11,6 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import common as M
 
 from sitl.mavlink_server import Px4MavlinkServer, ServerConfig, VehicleTelemetry
+from sitl.mavlink_server import param_protocol as pp
 from sitl.px4.interface import (
     ActuatorOutputs,
     CommandResult,
@@ -84,8 +85,14 @@ class FakeStack:
         return []
 
 
+@dataclass(frozen=True)
+class _SetResult:
+    ok: bool
+    message: str = ""
+
+
 class FakeParams:
-    """Name-sorted table with PX4 types; ``set`` enforces a range to exercise refusal."""
+    """Name-sorted table with PX4 types; ``set`` refuses one range to exercise refusal."""
 
     def __init__(self) -> None:
         self.values: dict[str, float | int] = {
@@ -101,14 +108,19 @@ class FakeParams:
     def get(self, name):
         return self.values[name]
 
-    def is_int(self, name):
-        return name in self.ints
+    def type_of(self, name):
+        return 6 if name in self.ints else 9
 
-    def set(self, name, value):
+    def set(self, name, value, mav_param_type):
+        if mav_param_type != self.type_of(name):
+            return _SetResult(False, f"[pm] param types mismatch param: {name}")
         if name == "MPC_THR_HOVER" and not 0.1 <= value <= 0.8:
-            raise ValueError("out of range 0.1..0.8")
-        self.values[name] = int(value) if name in self.ints else float(value)
-        return self.values[name]
+            return _SetResult(False, f"[pm] invalid value for param: {name}")
+        self.values[name] = int(value) if name in self.ints else float(np.float32(value))
+        return _SetResult(True)
+
+    def hash_check(self):
+        return pp.param_hash(self)
 
 
 def make_telemetry() -> VehicleTelemetry:

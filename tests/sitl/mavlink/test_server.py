@@ -269,7 +269,7 @@ def test_param_request_list_hash_first_then_all(make_rig):
         table.append(c)
     crc = 0
     for n in names:
-        raw = n.encode() + (struct.pack("<i", rig.params.get(n)) if rig.params.is_int(n) else struct.pack("<f", rig.params.get(n)))
+        raw = n.encode() + (struct.pack("<i", rig.params.get(n)) if rig.params.type_of(n) == 6 else struct.pack("<f", rig.params.get(n)))
         for b in raw:
             crc = table[(crc ^ b) & 0xFF] ^ (crc >> 8)
     assert struct.unpack("<I", struct.pack("<f", pv[0].param_value))[0] == crc
@@ -302,12 +302,13 @@ def test_param_set_type_check_and_echo(make_rig):
     # Wrong type: refused, nothing echoed, a STATUSTEXT.
     assert _param_values(rig.send(M.MAVLink_param_set_message(1, 1, b"COM_OBL_RC_ACT", 3.0, 9))) == []
     assert rig.params.values["COM_OBL_RC_ACT"] == 5
+    assert statustexts(rig.run(0.1)) == [(6, "[pm] param types mismatch param: COM_OBL_RC_ACT")]
     echo = _param_values(rig.send(M.MAVLink_param_set_message(1, 1, b"MPC_THR_HOVER", 0.42, 9)))[0]
     assert echo.param_value == pytest.approx(0.42) and echo.param_type == 9
-    # Out of range: refused, old value echoed.
-    echo = _param_values(rig.send(M.MAVLink_param_set_message(1, 1, b"MPC_THR_HOVER", 0.95, 9)))[0]
-    assert echo.param_value == pytest.approx(0.42)
+    # Refused by the store: no echo, the store's text, old value kept.
+    assert _param_values(rig.send(M.MAVLink_param_set_message(1, 1, b"MPC_THR_HOVER", 0.95, 9))) == []
     assert rig.params.values["MPC_THR_HOVER"] == pytest.approx(0.42)
+    assert (6, "[pm] invalid value for param: MPC_THR_HOVER") in statustexts(rig.run(0.1))
 
 
 def test_bytewise_helpers_roundtrip():

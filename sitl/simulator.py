@@ -1,0 +1,293 @@
+"""The SITL: plant + sensors + PX4 emulation + MAVLink servers + servo bus, in lockstep or real time.
+
+Time is SITL time (``time_s``), counted in whole physics steps so that it never drifts. The inner
+loop batches native physics steps (``Plant.advance(n)``) between events; events are
+
+- the PX4 update (sensors -> ``FlightStack.update`` -> motor commands, servo firmware -> servo
+  voltages) every ``control_period_s`` (PX4 SITL's 4 ms IMU/rate-loop interval by default);
+- MAVLink I/O: incoming packets, stream/heartbeat deadlines of each server, the links' own
+  delivery deadlines, and at least every ``io_period_s`` so that a client's packet waits at most
+  that long (in SITL time) before the server sees it;
+- scheduled control actions (faults at a time).
+
+Lockstep: nothing happens unless a driver calls :meth:`Simulator.step_until` / :meth:`run_for`;
+with the same seed and the same inputs the run is bit-for-bit the same. Real time:
+:meth:`Simulator.run_realtime` paces the same loop to the wall clock times ``speed_factor``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import heapq
+import itertools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from sitl.links.base import Link
+from sitl.mavlink_server import Px4MavlinkServer, VehicleTelemetry
+from sitl.px4.interface import FlightStack, ManualControl, Severity
+from sitl.types import BatteryState, EstimatorOutput, ImuSample, TruthState, Vec
+from uamctl.config.schema import param
+
+
+class PlantLike(Protocol):
+    timestep_s: float
+
+    def set_motor_commands(self, u: Vec, armed: bool = True) -> None: ...
+
+    def set_servo_voltages(self, v: Vec) -> None: ...
+
+    def advance(self, n_steps: int = 1) -> None: ...
+
+    def truth(self) -> TruthState: ...
+
+    def servo_positions_rad(self) -> Vec: ...
+
+    def servo_velocities_rad_s(self) -> Vec: ...
+
+
+class SensorsLike(Protocol):
+    """IMU, delayed estimator and battery from the truth (``sitl.sensors``)."""
+
+    def sample(
+        self, truth: TruthState, motor: Vec, armed: bool, now_s: float
+    ) -> tuple[ImuSample, EstimatorOutput | None, BatteryState]: ...
+
+
+class ServoBusLike(Protocol):
+    def voltages(self, joint_pos_rad: Vec, joint_vel_rad_s: Vec, now_s: float) -> Vec: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SimTiming:
+    physics_dt_s: float = param(0.001, unit="s", choices=(0.001, 0.0005), doc="physics step (1 kHz default, 0.5 ms the paper's)")
+    control_period_s: float = param(0.004, unit="s", lo=0.0005, hi=0.02, doc="PX4 update interval (PX4 SITL lockstep: 4 ms)")
+    servo_period_s: float = param(0.004, unit="s", lo=0.0005, hi=0.02, doc="servo firmware -> voltage update interval")
+    io_period_s: float = param(0.002, unit="s", lo=0.0005, hi=0.05, doc="longest wait of a received packet before it is handled")
+    rc_period_s: float = param(0.02, unit="s", lo=0.005, hi=0.1, doc="RC input refresh while simulated RC is on (50 Hz)")
+
+
+@dataclass(slots=True)
+class Endpoint:
+    """A MAVLink server with the link that carries its bytes."""
+
+    server: Px4MavlinkServer
+    link: Link | None    # None: a lockstep driver moves bytes itself (``server.receive_data``)
+
+
+@dataclass(slots=True)
+class SimStats:
+    physics_steps: int = 0
+    control_updates: int = 0
+    io_services: int = 0
+    advance_calls: int = 0
+    realtime_lag_max_s: float = 0.0
+    action_errors: list[str] = field(default_factory=list)
+
+
+class Simulator:
+    def __init__(
+        self,
+        plant: PlantLike,
+        stack: FlightStack,
+        sensors: SensorsLike,
+        *,
+        telemetry: VehicleTelemetry | None = None,
+        servo_bus: ServoBusLike | None = None,
+        timing: SimTiming | None = None,
+    ) -> None:
+        self.plant = plant
+        self.stack = stack
+        self.sensors = sensors
+        self.telemetry = telemetry or VehicleTelemetry()
+        self.servo_bus = servo_bus
+        self.timing = timing or SimTiming(physics_dt_s=plant.timestep_s)
+        dt = self.timing.physics_dt_s
+        if abs(plant.timestep_s - dt) > 1e-12:
+            raise ValueError(f"plant timestep {plant.timestep_s} s differs from SimTiming.physics_dt_s {dt} s")
+        self.dt_s = dt
+        self._steps = 0
+        self._control_every = max(1, round(self.timing.control_period_s / dt))
+        self._servo_every = max(1, round(self.timing.servo_period_s / dt))
+        self._io_every = max(1, round(self.timing.io_period_s / dt))
+        self._rc_every = max(1, round(self.timing.rc_period_s / dt))
+        self._next_control = 0
+        self._next_servo = 0
+        self._next_io = 0
+        self._next_rc = 0
+        self.endpoints: list[Endpoint] = []
+        self.stats = SimStats()
+        self._actions: list[tuple[int, int, Callable[[], None]]] = []
+        self._action_seq = itertools.count()
+        self.rc: ManualControl | None = None
+        self._motor = np.zeros(4)
+        self._armed = False
+        self.truth: TruthState | None = None
+        self._stop = False
+
+    # ------------------------------------------------------------------ composition
+    @property
+    def time_s(self) -> float:
+        return self._steps * self.dt_s
+
+    def add_endpoint(self, server: Px4MavlinkServer, link: Link | None) -> Endpoint:
+        ep = Endpoint(server, link)
+        self.endpoints.append(ep)
+        return ep
+
+    def broadcast_statustext(self, severity: Severity | int, text: str) -> None:
+        """PX4 sends every mavlink_log message on every link."""
+        for ep in self.endpoints:
+            ep.server.queue_statustext(severity, text)
+
+    def at(self, t_s: float, action: Callable[[], None]) -> None:
+        """Run ``action`` when SITL time reaches ``t_s`` (a fault schedule)."""
+        step = max(self._steps, math.ceil(t_s / self.dt_s - 1e-9))
+        heapq.heappush(self._actions, (step, next(self._action_seq), action))
+
+    def set_rc(self, manual: ManualControl | None) -> None:
+        """Hold simulated RC sticks (refreshed at ``rc_period_s``); ``None`` = RC off (lost)."""
+        self.rc = manual
+
+    # ------------------------------------------------------------------ lockstep
+    def run_for(self, duration_s: float) -> None:
+        self.step_until(self.time_s + duration_s)
+
+    def step_until(self, t_s: float) -> None:
+        """Advance to the first physics step at or after ``t_s``."""
+        end = math.ceil(t_s / self.dt_s - 1e-9)
+        plant = self.plant
+        while self._steps < end:
+            nxt = min(self._next_control, self._next_servo, self._next_io, end)
+            if self.rc is not None:
+                nxt = min(nxt, self._next_rc)
+            if self._actions:
+                nxt = min(nxt, self._actions[0][0])
+            n = nxt - self._steps
+            if n > 0:
+                plant.advance(n)
+                self._steps = nxt
+                self.stats.physics_steps += n
+                self.stats.advance_calls += 1
+            s = self._steps
+            while self._actions and self._actions[0][0] <= s:
+                _, _, action = heapq.heappop(self._actions)
+                try:
+                    action()
+                except (ValueError, KeyError, TypeError) as exc:
+                    self.stats.action_errors.append(f"t={self.time_s:.3f}: {exc}")
+            if self.rc is not None and s >= self._next_rc:
+                rc = self.rc
+                self.stack.on_manual_control(
+                    ManualControl(self.time_s, rc.roll, rc.pitch, rc.yaw, rc.throttle), self.time_s
+                )
+                self._next_rc = s + self._rc_every
+            if s >= self._next_control:
+                self._control_update()
+                self._next_control = s + self._control_every
+            if s >= self._next_servo:
+                if self.servo_bus is not None:
+                    v = self.servo_bus.voltages(plant.servo_positions_rad(), plant.servo_velocities_rad_s(), self.time_s)
+                    plant.set_servo_voltages(v)
+                self._next_servo = s + self._servo_every
+            if s >= self._next_io:
+                self._next_io = self._service_io()
+
+    def _control_update(self) -> None:
+        now = self.time_s
+        truth = self.plant.truth()
+        self.truth = truth
+        imu, est, batt = self.sensors.sample(truth, self._motor, self._armed, now)
+        tel = self.telemetry
+        tel.imu = imu
+        if est is not None:
+            tel.estimate = est
+        tel.battery = batt
+        out = self.stack.update(now, imu, est, batt)
+        motor = out.motor
+        if not np.all(np.isfinite(motor)):
+            # The stack must never command NaN; if it does, cut the motors rather than crash.
+            motor = np.zeros(4)
+            self.broadcast_statustext(Severity.EMERGENCY, "SITL: non-finite motor command, motors stopped")
+        self._motor = motor
+        self._armed = out.armed
+        self.plant.set_motor_commands(motor, out.armed)
+        for sev, text in self.stack.drain_messages():
+            self.broadcast_statustext(sev, text)
+        self.stats.control_updates += 1
+
+    def _service_io(self) -> int:
+        """Move bytes between links and servers; returns the step of the next I/O event."""
+        now = self.time_s
+        s = self._steps
+        nxt = s + self._io_every
+        for ep in self.endpoints:
+            server, link = ep.server, ep.link
+            if link is not None:
+                for data in link.receive(now):
+                    server.receive_data(data, now)
+            if server.next_deadline() <= now:
+                server.handle_timer(now)
+            if link is not None:
+                out = server.datagrams_to_send()
+                if out:
+                    link.send(out, now)
+                else:
+                    link.service(now)
+                nxt = min(nxt, self._step_at(link.next_deadline()))
+            nxt = min(nxt, self._step_at(server.next_deadline()))
+        self.stats.io_services += 1
+        return max(nxt, s + 1)
+
+    def _step_at(self, t_s: float) -> int:
+        if t_s == math.inf:
+            return 1 << 62
+        return math.ceil(t_s / self.dt_s - 1e-9)
+
+    # ------------------------------------------------------------------ real time
+    def stop(self) -> None:
+        self._stop = True
+
+    async def run_realtime(
+        self,
+        speed_factor: float = 1.0,
+        duration_s: float | None = None,
+        on_tick: Callable[[Simulator], None] | None = None,
+        max_sleep_s: float = 0.002,
+    ) -> None:
+        """Pace the lockstep loop to the wall clock: SITL time = start + speed x elapsed wall time.
+
+        If the host cannot keep up, SITL time falls behind (never skips physics); the largest lag
+        is in ``stats.realtime_lag_max_s``.
+        """
+        if not (math.isfinite(speed_factor) and speed_factor > 0):
+            raise ValueError(f"speed_factor must be > 0, got {speed_factor!r}")
+        self._stop = False
+        t0_wall = time.monotonic()
+        t0_sim = self.time_s
+        end = None if duration_s is None else t0_sim + duration_s
+        while not self._stop:
+            target = t0_sim + (time.monotonic() - t0_wall) * speed_factor
+            if end is not None:
+                target = min(target, end)
+            self.step_until(target)
+            if on_tick is not None:
+                on_tick(self)
+            if end is not None and self.time_s >= end:
+                return
+            lag = target - self.time_s
+            if lag > self.stats.realtime_lag_max_s:
+                self.stats.realtime_lag_max_s = lag
+            next_event_s = min(self._next_io, self._next_control) * self.dt_s
+            wall_wait = (next_event_s - (t0_sim + (time.monotonic() - t0_wall) * speed_factor)) / speed_factor
+            await asyncio.sleep(min(max(wall_wait, 0.0), max_sleep_s))
+
+    def close(self) -> None:
+        for ep in self.endpoints:
+            if ep.link is not None:
+                ep.link.close()
