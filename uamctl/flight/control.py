@@ -83,3 +83,77 @@ def clamp_rates(sp: Setpoint, safety: SafetyConfig, in_flight: bool) -> Setpoint
     t = min(max(thrust, lo), safety.max_thrust_norm)
     sat = sp.saturated or clamped != tuple(rates) or t != thrust
     return Setpoint("rates", clamped, t, saturated=sat, replaced_nonfinite=replaced or sp.replaced_nonfinite)  # type: ignore[arg-type]
+
+
+class LawController:
+    """uamctl's laws: position law → thrust + attitude → attitude law → body rates (type_mask 128).
+
+    Hover thrust: PX4's hover-thrust EKF (``HoverThrustEstimator``) seeded from the vehicle's
+    mass through the thrust curve, updated only while PX4 reports the vehicle in the air (on the
+    ground the gear carries part of the weight and the filter would learn a wrong value).
+    """
+
+    kind = "rates"
+
+    def __init__(self, position_law: str, attitude_law: str, vehicle: object, *,
+                 gains_file: str = "", tilt_max_rad: float = math.radians(35.0),
+                 thrust_max_norm: float = 0.9) -> None:
+        from uamctl.control.rate_command import RateCommandConverter
+        from uamctl.control.registry import load_gains_file, make_attitude_law, make_position_law
+        from uamctl.control.thrust import (
+            HoverThrustEstimator,
+            HoverThrustEstimatorParams,
+            ThrustConversionGains,
+            ThrustCurve,
+        )
+
+        pg = load_gains_file(gains_file, "position", position_law) if gains_file else None
+        ag = load_gains_file(gains_file, "attitude", attitude_law) if gains_file else None
+        self.position_law = make_position_law(position_law, pg)
+        self.attitude_law = make_attitude_law(attitude_law, ag)
+        self.curve = ThrustCurve.from_vehicle(vehicle)
+        self.conversion = ThrustConversionGains(tilt_max_rad=tilt_max_rad, thrust_max_norm=thrust_max_norm)
+        self.mass_kg = float(vehicle.total_mass_kg)  # type: ignore[attr-defined]
+        hover = min(max(self.curve.hover_thrust_norm(self.mass_kg), 0.15), 0.85)
+        self.hte = HoverThrustEstimator(HoverThrustEstimatorParams(hover_thrust_initial=hover))
+        self.rates = RateCommandConverter()
+        self.in_air = False
+        self.stats = ControlStats()
+        self._last_thrust_up = 0.0
+
+    def reset(self) -> None:
+        self.position_law.reset()
+        self.attitude_law.reset()
+        self.rates.reset()
+
+    def set_in_air(self, in_air: bool) -> None:
+        self.in_air = in_air
+
+    def idle(self, state: FusedState) -> Setpoint:
+        return Setpoint("rates", (0.0, 0.0, 0.0), 0.0)
+
+    def update(self, state: FusedState, ref: PositionReference, dt_s: float) -> Setpoint:
+        from uamctl.control.thrust import acceleration_to_thrust, attitude_reference_from_setpoint
+        from uamctl.control.types import AttitudeState, TranslationalState
+
+        p, v, q, w = state.position_ned_m, state.velocity_ned_m_s, state.q_wxyz, state.angular_velocity_frd_rad_s
+        if self.in_air and state.imu_valid:
+            self.hte.update(dt_s, -float(state.acceleration_ned_m_s2[2]), self._last_thrust_up,
+                            (float(v[0]), float(v[1]), float(v[2])))
+        ts = TranslationalState((float(p[0]), float(p[1]), float(p[2])), (float(v[0]), float(v[1]), float(v[2])))
+        acc = self.position_law.update(ts, ref, dt_s)
+        tsp = acceleration_to_thrust(acc.acceleration_ned_m_s2, ref.yaw_rad, self.hte.hover_thrust_norm,
+                                     self.curve, self.conversion)
+        att_ref = attitude_reference_from_setpoint(tsp, ref.yaw_rate_rad_s)
+        ast = AttitudeState((float(q[0]), float(q[1]), float(q[2]), float(q[3])), (float(w[0]), float(w[1]), float(w[2])))
+        aa = self.attitude_law.update(ast, att_ref, dt_s)
+        rc = self.rates.update(ast, aa, dt_s)
+        # vertical component of the thrust actually commanded (for the hover-thrust EKF)
+        r22 = 1.0 - 2.0 * (float(q[1]) ** 2 + float(q[2]) ** 2)
+        self._last_thrust_up = tsp.thrust_norm * r22
+        sat = any(acc.saturated) or tsp.tilt_saturated or tsp.thrust_saturated or any(rc.saturated)
+        self.stats.updates += 1
+        self.stats.saturated += int(sat)
+        self.stats.nonfinite_replaced += int(not (tsp.valid and rc.valid))
+        return Setpoint("rates", rc.body_rate_frd_rad_s, tsp.thrust_norm, saturated=sat,
+                        replaced_nonfinite=not (tsp.valid and rc.valid))

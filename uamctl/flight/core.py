@@ -39,6 +39,7 @@ from uamctl.mavlink import px4_modes
 from uamctl.mavlink.codec import SigningConfig
 
 MAV_LANDED_STATE_ON_GROUND = 1
+MAV_LANDED_STATE_IN_AIR = 2
 
 
 class Mission(Protocol):
@@ -213,6 +214,9 @@ class FlightCore:
         self.cycles += 1
         est = self.fusion.state(now_s)
         st = self.manager.state
+        set_in_air = getattr(self.controller, "set_in_air", None)
+        if set_in_air is not None:
+            set_in_air(self.landed_state == MAV_LANDED_STATE_IN_AIR)
         takeoff_reached = False
         if st is State.TAKEOFF and self.origin_ned_m is not None:
             target_z = self.origin_ned_m[2] - self.takeoff.altitude_m
