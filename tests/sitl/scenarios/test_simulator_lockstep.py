@@ -17,7 +17,6 @@ from sitl.simulator import SimTiming, Simulator
 from uamctl.model.vehicle import load_vehicle
 
 
-
 @pytest.fixture
 def make_sim(fake_stack_cls, ideal_sensors):
     return lambda seed=0, with_server=True: _sim(fake_stack_cls, ideal_sensors, seed, with_server)
