@@ -1,0 +1,104 @@
+"""Our master + asyncio serial transport + ArmBus against the emulated servos over a real PTY."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import pytest
+
+from sitl.servo.bus import ServoBus
+from sitl.servo.pty_host import PtyServoHost
+from uamctl.dynamixel import control_table as ct
+from uamctl.dynamixel import master as m
+from uamctl.dynamixel.arm_bus import (
+    ArmBus,
+    ArmBusConfig,
+    ArmGeometry,
+    JointLimitError,
+    rad_to_tick,
+    tick_to_rad,
+)
+from uamctl.dynamixel.transport import BusOpenError, SerialBusTransport
+from uamctl.model.vehicle import load_vehicle
+
+VEH = load_vehicle()
+
+
+@pytest.fixture
+def host():
+    h = PtyServoHost(ServoBus(VEH, bench=True)).start()
+    yield h
+    h.stop()
+
+
+async def test_transport_ping_read_state_over_pty(host):
+    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+        r = await t.ping(1)
+        assert (r.model_number, r.firmware_version, r.timed_out) == (1060, 46, False)
+        r = await t.ping(11)
+        assert r.timed_out and r.model_number is None
+        res = await t.read_state([1, 2, 3, 4])
+        assert res.missing == () and res.states[3].position_rad == pytest.approx(-2.4, abs=2e-3)
+        res = await t.read_state([1, 2, 3, 4], fast=True)
+        assert res.missing == () and res.states[2].position_rad == pytest.approx(1.45, abs=2e-3)
+        assert t.master.parser.stats.bad_frames == 0
+
+
+async def test_arm_bus_setup_move_and_watchdog(host):
+    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+        arm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(watchdog_s=0.1))
+        await arm.setup()
+        dev = host.bus.devices[2]
+        assert dev.return_delay_s == 0.0 and dev.get("Bus Watchdog") == 5 and dev.torque_enabled
+        target = (0.3, 0.5, -0.8)
+        state = None
+        for _ in range(200):  # cycles at ~5 ms keep the watchdog fed
+            state = await arm.cycle(target)
+            if all(abs(a - b) < 0.01 for a, b in zip(state.joint_pos_rad, target, strict=True)):
+                break
+            await asyncio.sleep(0.005)
+        assert state is not None and state.complete and arm.fault is None
+        assert state.joint_pos_rad == pytest.approx(target, abs=0.01)
+        await arm.gripper(open_=False)
+        # Silence: the servos' own watchdog stops them (value -1) without any help from us.
+        await asyncio.sleep(0.25)
+        r = await t.read(2, 98, 1)
+        assert r.data == b"\xff"
+        r = await t.write_item(2, "Goal Position", 2100)
+        assert r.error.number == 4  # goal items locked (Data Range Error) until the watchdog is cleared
+        await arm.setup()  # clears it
+        assert host.bus.devices[2].get("Bus Watchdog") == 5
+
+
+async def test_arm_bus_torque_off_on_hardware_error(host):
+    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+        arm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(watchdog_s=0.0))
+        await arm.setup()
+        with host.lock:
+            host.bus.devices[3].inject_hardware_error(ct.HW_OVERHEATING)
+        state = await arm.cycle((0.0, 1.45, -2.4))
+        assert state.alert_ids == (3,)
+        assert arm.fault == "hardware error on servo(s) 3"
+        await asyncio.sleep(0.01)
+        assert not any(d.torque_enabled for d in host.bus.devices.values())
+        assert (await arm.hardware_errors())[3] == ct.HW_OVERHEATING
+
+
+async def test_missing_port_is_a_clear_error(tmp_path):
+    with pytest.raises(BusOpenError, match="cannot open the servo bus"):
+        await SerialBusTransport(m.BusMaster(), str(tmp_path / "ttyNOPE")).open()
+
+
+def test_joint_angle_ticks():
+    geo = ArmGeometry.from_vehicle(VEH)
+    j = geo.joints[1]
+    assert rad_to_tick(j, 0.0) == 2048
+    assert rad_to_tick(j, math.radians(90)) == 3072
+    assert tick_to_rad(j, 1024) == pytest.approx(-math.pi / 2)
+    with pytest.raises(JointLimitError, match="outside the limits"):
+        rad_to_tick(j, 2.0)
+    with pytest.raises(JointLimitError, match="non-finite"):
+        rad_to_tick(j, math.nan)
+    flipped = type(j)(j.name, j.servo_id, j.lower_rad, j.upper_rad, j.home_rad, direction=-1)
+    assert rad_to_tick(flipped, 0.5) == 2048 - round(0.5 / ct.POSITION_RAD_PER_TICK)

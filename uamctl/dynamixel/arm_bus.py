@@ -1,0 +1,267 @@
+"""The arm's servos as the companion sees them: joint angles in radians, modes, gripper, failsafes.
+
+Conventions (the same as the SITL's MuJoCo model, ``sitl.physics.mjcf``): joint angle 0 rad =
+Dynamixel tick 2048, 4096 ticks per turn (0.088°/tick), positive angle = increasing tick. A joint
+mounted the other way round has ``direction = -1`` (we flip the sign here rather than setting the
+servo's Drive Mode bit, so the servo's own limits stay in its frame). Joint limits come from the
+vehicle file and are enforced before anything is sent: an out-of-limit target is our caller's
+bug (or the user's typo on the CLI) and raises :class:`JointLimitError`.
+
+Setup writes, per servo: Torque Enable 0 → Operating Mode (3 position or 16 PWM) → Return Delay
+Time → Bus Watchdog → Torque Enable 1 (EEPROM items are locked while torque is on, so the order
+matters). The Bus Watchdog makes each servo stop by itself if the companion stops talking to it
+(e.g. the Pi crashes mid-flight): a failsafe that does not depend on our code running.
+
+``cycle()`` is one arm period: one SYNC WRITE of the goals and one SYNC READ of the state.
+:class:`ArmSupervisor` decides, from each state read, when to cut torque (hardware alert, over-
+temperature margin, servos missing for several cycles) — pure, time passed in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from uamctl.config.schema import param
+from uamctl.dynamixel import control_table as ct
+from uamctl.dynamixel import master as m
+from uamctl.model.servo_motor import MotorConstants, torque_to_pwm_tick
+from uamctl.model.vehicle import Vehicle
+
+TICKS_PER_TURN = 4096
+
+
+class JointLimitError(ValueError):
+    """A joint target outside the vehicle file's limits."""
+
+
+class ServoBusError(RuntimeError):
+    """A servo did not answer, or refused a setup write (with the servo's own error text)."""
+
+
+@dataclass(frozen=True, slots=True)
+class JointSpec:
+    name: str
+    servo_id: int
+    lower_rad: float
+    upper_rad: float
+    home_rad: float
+    direction: int = 1
+
+
+def rad_to_tick(spec: JointSpec, angle_rad: float) -> int:
+    """Joint angle → Goal Position tick (limits checked, never a non-finite value)."""
+    if not math.isfinite(angle_rad):
+        raise JointLimitError(f"{spec.name}: non-finite target {angle_rad!r}")
+    if not spec.lower_rad - 1e-9 <= angle_rad <= spec.upper_rad + 1e-9:
+        raise JointLimitError(
+            f"{spec.name}: target {math.degrees(angle_rad):.1f}° outside the limits "
+            f"[{math.degrees(spec.lower_rad):.1f}°, {math.degrees(spec.upper_rad):.1f}°]")
+    return ct.POSITION_CENTER_TICK + round(spec.direction * angle_rad / ct.POSITION_RAD_PER_TICK)
+
+
+def tick_to_rad(spec: JointSpec, tick: int) -> float:
+    return spec.direction * (tick - ct.POSITION_CENTER_TICK) * ct.POSITION_RAD_PER_TICK
+
+
+@dataclass(frozen=True, slots=True)
+class ArmGeometry:
+    joints: tuple[JointSpec, ...]
+    gripper_id: int
+    gripper_open_tick: int
+    gripper_closed_tick: int
+
+    @classmethod
+    def from_vehicle(cls, vehicle: Vehicle) -> ArmGeometry:
+        joints = tuple(JointSpec(lk.name, lk.servo_id, lk.lower_rad, lk.upper_rad, lk.home_rad) for lk in vehicle.arm.links)
+        g = vehicle.arm.gripper
+        return cls(joints, g.servo_id, g.open_position_tick, g.closed_position_tick)
+
+    @property
+    def joint_ids(self) -> tuple[int, ...]:
+        return tuple(j.servo_id for j in self.joints)
+
+    @property
+    def all_ids(self) -> tuple[int, ...]:
+        return self.joint_ids + (self.gripper_id,)
+
+    def goal_ticks(self, angles_rad: Sequence[float]) -> dict[int, int]:
+        if len(angles_rad) != len(self.joints):
+            raise ValueError(f"need {len(self.joints)} joint angles, got {len(angles_rad)}")
+        return {j.servo_id: rad_to_tick(j, a) for j, a in zip(self.joints, angles_rad, strict=True)}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ArmBusConfig:
+    mode: str = param("position", choices=("position", "pwm"), doc="joint servo mode: servo position PID, or PWM from the companion's arm law")
+    watchdog_s: float = param(0.1, unit="s", lo=0.0, hi=2.54, doc="Bus Watchdog: servos stop if no packet for this long (0 = off)")
+    return_delay_us: int = param(0, unit="us", lo=0, hi=508, doc="Return Delay Time written at setup (0 for a fast cycle)")
+    profile_velocity_rad_s: float = param(0.0, unit="rad/s", lo=0.0, hi=60.0, doc="position mode: servo profile velocity (0 = unlimited)")
+    max_temperature_margin_c: float = param(5.0, unit="°C", lo=0.0, hi=40.0, doc="cut torque this far below the servo's Temperature Limit")
+    missing_cycles_limit: int = param(5, unit="", lo=1, hi=1000, doc="consecutive cycles without a servo's reply before torque-off")
+
+
+@dataclass(frozen=True, slots=True)
+class ArmState:
+    time_s: float
+    joint_pos_rad: tuple[float, ...]
+    joint_vel_rad_s: tuple[float, ...]
+    gripper_pos_rad: float
+    load_pct: tuple[float, ...]
+    """Per servo (joints then gripper)."""
+    temperature_c: tuple[float, ...]
+    input_voltage_v: float
+    alert_ids: tuple[int, ...]
+    missing_ids: tuple[int, ...]
+
+    @property
+    def complete(self) -> bool:
+        return not self.missing_ids
+
+
+@dataclass(slots=True)
+class ArmSupervisor:
+    """Pure failsafe decision on each state read: returns a reason to cut torque, or None."""
+
+    config: ArmBusConfig
+    temperature_limit_c: float = 72.0
+    _missing: dict[int, int] = field(default_factory=dict)
+
+    def check(self, state: ArmState) -> str | None:
+        if state.alert_ids:
+            return f"hardware error on servo(s) {', '.join(map(str, state.alert_ids))}"
+        hot = [t for t in state.temperature_c if t >= self.temperature_limit_c - self.config.max_temperature_margin_c]
+        if hot:
+            return f"servo temperature {max(hot):.0f} °C near the {self.temperature_limit_c:.0f} °C limit"
+        for i in set(self._missing) | set(state.missing_ids):
+            self._missing[i] = self._missing.get(i, 0) + 1 if i in state.missing_ids else 0
+        lost = [i for i, n in self._missing.items() if n >= self.config.missing_cycles_limit]
+        if lost:
+            return f"servo(s) {', '.join(map(str, sorted(lost)))} not answering for {self.config.missing_cycles_limit} cycles"
+        return None
+
+
+class BusClient(Protocol):
+    """What :class:`ArmBus` needs (``SerialBusTransport`` provides it)."""
+
+    clock: object
+
+    async def ping(self, dxl_id: int) -> m.PingResult: ...
+    async def read(self, dxl_id: int, address: int, length: int) -> m.ReadResult: ...
+    async def write_item(self, dxl_id: int, name: str, value: int, *, expect_status: bool = True) -> m.WriteResult: ...
+    async def read_state(self, ids: Sequence[int], *, fast: bool = False) -> m.StateResult: ...
+    async def sync_write_item(self, name: str, values: Mapping[int, int]) -> m.SyncWriteDone: ...
+
+
+class ArmBus:
+    def __init__(self, client: BusClient, geometry: ArmGeometry, motor: MotorConstants,
+                 config: ArmBusConfig | None = None, *, table: ct.ControlTable = ct.XL430_W250) -> None:
+        self.client = client
+        self.geometry = geometry
+        self.motor = motor
+        self.config = config or ArmBusConfig()
+        self.table = table
+        self.supervisor = ArmSupervisor(self.config)
+        self.fault: str | None = None
+
+    @classmethod
+    def from_vehicle(cls, client: BusClient, vehicle: Vehicle, config: ArmBusConfig | None = None) -> ArmBus:
+        return cls(client, ArmGeometry.from_vehicle(vehicle), MotorConstants.from_vehicle(vehicle), config,
+                   table=ct.TABLES[vehicle.servo.model])
+
+    async def _write(self, dxl_id: int, name: str, value: int) -> None:
+        r = await self.client.write_item(dxl_id, name, value)
+        if r.timed_out or r.error is None:
+            raise ServoBusError(f"servo {dxl_id}: no answer writing {name}")
+        if not r.error.ok:
+            raise ServoBusError(f"servo {dxl_id}: {name} = {value} refused: {r.error.describe()}")
+
+    async def setup(self) -> None:
+        """Torque off → mode → return delay → watchdog → profile → torque on, for every servo."""
+        cfg = self.config
+        wd_ticks = round(cfg.watchdog_s / ct.BUS_WATCHDOG_S_PER_TICK)
+        if cfg.watchdog_s > 0 and wd_ticks == 0:
+            wd_ticks = 1
+        for i in self.geometry.all_ids:
+            await self._write(i, "Torque Enable", 0)
+            mode = ct.MODE_PWM if (cfg.mode == "pwm" and i != self.geometry.gripper_id) else ct.MODE_POSITION
+            await self._write(i, "Operating Mode", mode)
+            await self._write(i, "Return Delay Time", round(cfg.return_delay_us / 2))
+            await self._write(i, "Bus Watchdog", 0)  # clears a previous watchdog error
+            if mode == ct.MODE_POSITION:
+                prof = round(cfg.profile_velocity_rad_s / ct.VELOCITY_RAD_S_PER_TICK)
+                await self._write(i, "Profile Velocity", prof)
+            await self._write(i, "Torque Enable", 1)
+            if wd_ticks:
+                await self._write(i, "Bus Watchdog", wd_ticks)
+        self.fault = None
+        tl = await self.client.read(self.geometry.joint_ids[0], self.table["Temperature Limit"].address, 1)
+        if tl.data is not None:
+            self.supervisor.temperature_limit_c = float(tl.data[0])
+
+    async def torque_off(self) -> None:
+        """Broadcast Torque Enable 0 (no status expected): the arm goes limp."""
+        await self.client.write_item(0xFE, "Torque Enable", 0, expect_status=False)
+
+    async def read_state(self) -> ArmState:
+        ids = self.geometry.all_ids
+        res = await self.client.read_state(ids)
+        now = float(self.client.clock())  # type: ignore[operator]
+        nan = float("nan")
+
+        def st(i: int) -> m.ServoState | None:
+            return res.states.get(i)
+
+        joints = self.geometry.joints
+        pos = tuple(j.direction * s.position_rad if (s := st(j.servo_id)) else nan for j in joints)
+        vel = tuple(j.direction * s.velocity_rad_s if (s := st(j.servo_id)) else nan for j in joints)
+        g = st(self.geometry.gripper_id)
+        present = [s for i in ids if (s := st(i)) is not None]
+        return ArmState(
+            time_s=now,
+            joint_pos_rad=pos,
+            joint_vel_rad_s=vel,
+            gripper_pos_rad=g.position_rad if g else nan,
+            load_pct=tuple(s.load_pct if (s := st(i)) else nan for i in ids),
+            temperature_c=tuple(s.temperature_c if (s := st(i)) else nan for i in ids),
+            input_voltage_v=min((s.input_voltage_v for s in present), default=nan),
+            alert_ids=tuple(s.dxl_id for s in present if s.alert),
+            missing_ids=res.missing,
+        )
+
+    async def command_positions(self, angles_rad: Sequence[float]) -> None:
+        await self.client.sync_write_item("Goal Position", self.geometry.goal_ticks(angles_rad))
+
+    async def command_torques(self, torques_nm: Sequence[float], joint_vel_rad_s: Sequence[float]) -> None:
+        """PWM mode: joint torques through the motor model (seed 003 eq. 8) to Goal PWM."""
+        if len(torques_nm) != len(self.geometry.joints):
+            raise ValueError(f"need {len(self.geometry.joints)} torques")
+        values = {j.servo_id: torque_to_pwm_tick(self.motor, j.direction * tau, j.direction * v)
+                  for j, tau, v in zip(self.geometry.joints, torques_nm, joint_vel_rad_s, strict=True)}
+        await self.client.sync_write_item("Goal PWM", values)
+
+    async def gripper(self, *, open_: bool) -> None:
+        tick = self.geometry.gripper_open_tick if open_ else self.geometry.gripper_closed_tick
+        await self._write(self.geometry.gripper_id, "Goal Position", tick)
+
+    async def cycle(self, angles_rad: Sequence[float] | None = None) -> ArmState:
+        """One arm period: SYNC WRITE goals (if any), SYNC READ state, failsafe check."""
+        if angles_rad is not None and self.fault is None:
+            await self.command_positions(angles_rad)
+        state = await self.read_state()
+        reason = self.supervisor.check(state)
+        if reason is not None and self.fault is None:
+            self.fault = reason
+            await self.torque_off()
+        return state
+
+    async def hardware_errors(self) -> dict[int, int]:
+        """Hardware Error Status(70) of every servo that answers."""
+        out: dict[int, int] = {}
+        for i in self.geometry.all_ids:
+            r = await self.client.read(i, self.table["Hardware Error Status"].address, 1)
+            if r.data is not None:
+                out[i] = r.data[0]
+        return out
