@@ -1,0 +1,191 @@
+"""``uamctl arm scan|move|home --port PATH``: bench work on the arm's Dynamixel servos.
+
+* ``scan``: ping a known ID list (never a broadcast ping: the SDK-style broadcast window is slow
+  and unbounded) and print model, firmware, position, voltage, temperature and hardware errors.
+* ``move J1 J2 J3`` (degrees): joint targets checked against the vehicle file's limits *before*
+  the port is opened; position mode setup; waits until the joints arrive (or ``--timeout``).
+* ``home``: the vehicle file's stowed pose (``home_rad`` of each link).
+
+Exit codes: 0 done, 1 a servo did not answer / did not arrive / reported an error, 2 bad
+arguments, missing port or a refused setup.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from uamctl.model.vehicle import Vehicle
+
+
+def _ids(text: str) -> tuple[int, ...]:
+    try:
+        ids = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--ids: expected comma-separated integers, got {text!r}") from None
+    if not ids or any(not 0 <= i <= 252 for i in ids) or len(set(ids)) != len(ids):
+        raise argparse.ArgumentTypeError(f"--ids: need unique IDs in 0-252, got {text!r}")
+    return ids
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("arm", help="bench tools for the arm servos: scan, move, home")
+    p.add_argument("action", choices=("scan", "move", "home"))
+    p.add_argument("angles_deg", nargs="*", type=float, metavar="DEG", help="move: one target per joint, degrees")
+    p.add_argument("--port", required=True, metavar="PATH", help="serial port of the servo bus (e.g. /dev/ttyUSB0)")
+    p.add_argument("--baud", type=int, default=None, metavar="N", help="bus baud rate (default: the vehicle file's servo.baud)")
+    p.add_argument("--ids", type=_ids, default=None, metavar="1,2,3,4", help="scan: IDs to ping (default: the vehicle's servo IDs)")
+    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: the built-in vehicle)")
+    p.add_argument("--timeout", type=float, default=5.0, metavar="S", help="move/home: seconds to wait for arrival")
+    p.add_argument("--tolerance-deg", type=float, default=1.0, metavar="DEG", help="move/home: arrival tolerance")
+    p.add_argument("--json", action="store_true", help="machine-readable output (one JSON object)")
+    p.set_defaults(func=run)
+
+
+def _fail(msg: str, code: int) -> int:
+    print(f"uamctl arm: error: {msg}", file=sys.stderr)
+    return code
+
+
+def run(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from uamctl.model.vehicle import load_vehicle
+
+    vehicle = load_vehicle(args.vehicle)
+    baud = args.baud if args.baud is not None else vehicle.servo.baud
+    if not 9600 <= baud <= 4_500_000:
+        return _fail(f"--baud {baud}: the servo bus runs at 9600 to 4500000 bit/s", 2)
+    if args.action == "scan":
+        if args.angles_deg:
+            return _fail("scan takes no angles", 2)
+        return asyncio.run(_scan(args, vehicle, baud))
+    if args.ids is not None:
+        return _fail("--ids applies to scan; move and home use the vehicle file's servo IDs", 2)
+    from uamctl.dynamixel.arm_bus import ArmGeometry, JointLimitError
+
+    geo = ArmGeometry.from_vehicle(vehicle)
+    if args.action == "home":
+        if args.angles_deg:
+            return _fail("home takes no angles", 2)
+        targets = tuple(j.home_rad for j in geo.joints)
+    else:
+        if len(args.angles_deg) != len(geo.joints):
+            names = ", ".join(j.name for j in geo.joints)
+            return _fail(f"move needs {len(geo.joints)} angles in degrees ({names}), got {len(args.angles_deg)}", 2)
+        targets = tuple(math.radians(a) for a in args.angles_deg)
+    try:
+        geo.goal_ticks(targets)
+    except JointLimitError as exc:
+        return _fail(str(exc), 2)
+    return asyncio.run(_move(args, vehicle, baud, targets))
+
+
+async def _open(args: argparse.Namespace, vehicle: Vehicle, baud: int):  # type: ignore[no-untyped-def]
+    from uamctl.dynamixel import control_table as ct
+    from uamctl.dynamixel.master import BusMaster, MasterConfig
+    from uamctl.dynamixel.transport import SerialBusTransport
+
+    master = BusMaster(MasterConfig(baud=baud), table=ct.TABLES[vehicle.servo.model])
+    return await SerialBusTransport(master, args.port).open()
+
+
+async def _scan(args: argparse.Namespace, vehicle: Vehicle, baud: int) -> int:
+    from uamctl.dynamixel import control_table as ct
+    from uamctl.dynamixel.arm_bus import ArmGeometry
+    from uamctl.dynamixel.transport import BusOpenError
+
+    ids = args.ids or ArmGeometry.from_vehicle(vehicle).all_ids
+    try:
+        bus = await _open(args, vehicle, baud)
+    except BusOpenError as exc:
+        return _fail(str(exc), 2)
+    rows = []
+    try:
+        for i in ids:
+            ping = await bus.ping(i)
+            if ping.model_number is None:
+                rows.append({"id": i, "answer": False})
+                continue
+            table = ct.BY_MODEL_NUMBER.get(ping.model_number)
+            row = {"id": i, "answer": True, "model_number": ping.model_number,
+                   "model": table.model_name if table else "unknown", "firmware": ping.firmware_version}
+            if table is not None:
+                bus.master.table = table
+                st = (await bus.read_state([i])).states.get(i)
+                hw = await bus.read(i, table["Hardware Error Status"].address, 1)
+                torque = await bus.read(i, table["Torque Enable"].address, 1)
+                if st is not None:
+                    row.update(position_deg=round(math.degrees(st.position_rad), 2),
+                               input_voltage_v=round(st.input_voltage_v, 1), temperature_c=st.temperature_c)
+                if hw.data is not None:
+                    row.update(hardware_error=hw.data[0], hardware_error_text=ct.describe_hardware_error(hw.data[0]))
+                if torque.data is not None:
+                    row["torque_on"] = bool(torque.data[0])
+            rows.append(row)
+    finally:
+        bus.close()
+    missing = [r["id"] for r in rows if not r["answer"]]
+    faulty = [r["id"] for r in rows if r.get("hardware_error")]
+    if args.json:
+        print(json.dumps({"port": args.port, "baud": baud, "servos": rows, "missing": missing}))
+    else:
+        print(f"{'ID':>3}  {'model':<11} {'fw':>3}  {'pos °':>8}  {'V':>5}  {'°C':>3}  {'torque':<6} hardware errors")
+        for r in rows:
+            if not r["answer"]:
+                print(f"{r['id']:>3}  no answer")
+                continue
+            print(f"{r['id']:>3}  {r['model']:<11} {r['firmware']:>3}  {r.get('position_deg', float('nan')):>8.2f}  "
+                  f"{r.get('input_voltage_v', float('nan')):>5.1f}  {r.get('temperature_c', float('nan')):>3.0f}  "
+                  f"{'on' if r.get('torque_on') else 'off':<6} {r.get('hardware_error_text', '?')}")
+    if missing:
+        print(f"uamctl arm: no answer from servo(s) {', '.join(map(str, missing))} on {args.port} at {baud} bit/s "
+              "(check power, wiring, ID and baud rate)", file=sys.stderr)
+    return 1 if missing or faulty else 0
+
+
+async def _move(args: argparse.Namespace, vehicle: Vehicle, baud: int, targets: tuple[float, ...]) -> int:
+    import asyncio
+
+    from uamctl.dynamixel.arm_bus import ArmBus, ArmBusConfig, ServoBusError
+    from uamctl.dynamixel.transport import BusOpenError
+
+    try:
+        bus = await _open(args, vehicle, baud)
+    except BusOpenError as exc:
+        return _fail(str(exc), 2)
+    try:
+        arm = ArmBus.from_vehicle(bus, vehicle, ArmBusConfig(mode="position", watchdog_s=0.0, return_delay_us=0))
+        try:
+            await arm.setup()
+        except ServoBusError as exc:
+            return _fail(str(exc), 2)
+        tol = math.radians(args.tolerance_deg)
+        loop = asyncio.get_running_loop()
+        t_end = loop.time() + args.timeout
+        state = await arm.cycle(targets)
+        while True:
+            arrived = state.complete and all(abs(a - b) <= tol for a, b in zip(state.joint_pos_rad, targets, strict=True))
+            if arrived or arm.fault or loop.time() > t_end:
+                break
+            await asyncio.sleep(0.02)
+            state = await arm.cycle(targets)
+    finally:
+        bus.close()
+    out = {"target_deg": [round(math.degrees(a), 2) for a in targets],
+           "position_deg": [round(math.degrees(a), 2) for a in state.joint_pos_rad],
+           "arrived": arrived, "fault": arm.fault, "missing": list(state.missing_ids)}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for j, tgt, pos in zip(arm.geometry.joints, out["target_deg"], out["position_deg"], strict=True):
+            print(f"{j.name:<12} servo {j.servo_id}: target {tgt:8.2f}°  now {pos:8.2f}°")
+    if arm.fault:
+        return _fail(f"torque cut: {arm.fault}", 1)
+    if state.missing_ids:
+        return _fail(f"no answer from servo(s) {', '.join(map(str, state.missing_ids))}", 1)
+    if not arrived:
+        return _fail(f"joints did not reach the targets within {args.timeout} s (blocked or overloaded?)", 1)
+    return 0
