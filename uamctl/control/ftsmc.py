@@ -43,12 +43,19 @@ class FtsmcGains:
         check_exponent(self.q, self.p)
 
 
+def ftsmc_axis(g: FtsmcGains, e: float, de: float, acc_ref: float) -> tuple[float, float, bool]:
+    """One coordinate: (u, s, terminal_bounded), without d̂."""
+    r = g.q / g.p
+    h, dh, bounded = terminal(e, r, g.terminal_band_m)
+    s = de + g.beta * h
+    return acc_ref - g.beta * dh * de - g.k * sig(s, r), s, bounded
+
+
 class Ftsmc:
     name = "ftsmc"
 
     def __init__(self, gains: FtsmcGains | None = None) -> None:
         self.gains = gains or FtsmcGains()
-        self._r = self.gains.q / self.gains.p
         self.reset()
 
     def reset(self) -> None:
@@ -58,13 +65,6 @@ class Ftsmc:
 
     def status(self) -> LawStatus:
         return self._status
-
-    def _axis(self, e: float, de: float, acc_ref: float, dist: float) -> tuple[float, float, bool]:
-        g = self.gains
-        h, dh, bounded = terminal(e, self._r, g.terminal_band_m)
-        s = de + g.beta * h
-        u = acc_ref - g.beta * dh * de - g.k * sig(s, self._r) - dist
-        return u, s, bounded
 
     def update(
         self, state: TranslationalState, reference: PositionReference, dt_s: float
@@ -77,9 +77,10 @@ class Ftsmc:
         dx, dy, dz = state.disturbance_acceleration_ned_m_s2
         ex, ey, ez = px - rx, py - ry, pz - rz
         dex, dey, dez = vx - rvx, vy - rvy, vz - rvz
-        ux, sx, bx = self._axis(ex, dex, ax_r, dx)
-        uy, sy, by = self._axis(ey, dey, ay_r, dy)
-        uz, sz, bz = self._axis(ez, dez, az_r, dz)
+        g = self.gains
+        ux, sx, bx = ftsmc_axis(g, ex, dex, ax_r - dx)
+        uy, sy, by = ftsmc_axis(g, ey, dey, ay_r - dy)
+        uz, sz, bz = ftsmc_axis(g, ez, dez, az_r - dz)
         ax, ay, az, hsat, vsat = limit_acceleration(ux, uy, uz, self.gains.limits)
         self._updates += 1
         if hsat or vsat:

@@ -61,6 +61,16 @@ class GftsmcGains:
         check_exponent(self.q, self.p)
 
 
+def gftsmc_axis(
+    g: GftsmcGains, e: float, de: float, acc_ref: float
+) -> tuple[float, float, bool]:
+    """One coordinate: (u, s, terminal_bounded) with u the desired acceleration, without d̂."""
+    r = g.q / g.p
+    h, dh, bounded = terminal(e, r, g.terminal_band_m)
+    s = de + g.alpha * e + g.beta * h
+    return acc_ref - g.alpha * de - g.beta * dh * de - g.phi * s - g.gamma * sig(s, r), s, bounded
+
+
 class Gftsmc:
     """GFTSMC position law; see the module docstring for the equations and changes."""
 
@@ -68,7 +78,6 @@ class Gftsmc:
 
     def __init__(self, gains: GftsmcGains | None = None) -> None:
         self.gains = gains or GftsmcGains()
-        self._r = self.gains.q / self.gains.p
         self.reset()
 
     def reset(self) -> None:
@@ -78,14 +87,6 @@ class Gftsmc:
 
     def status(self) -> LawStatus:
         return self._status
-
-    def _axis(self, e: float, de: float, acc_ref: float, dist: float) -> tuple[float, float, bool]:
-        g = self.gains
-        r = self._r
-        h, dh, bounded = terminal(e, r, g.terminal_band_m)
-        s = de + g.alpha * e + g.beta * h
-        u = acc_ref - g.alpha * de - g.beta * dh * de - g.phi * s - g.gamma * sig(s, r) - dist
-        return u, s, bounded
 
     def update(
         self, state: TranslationalState, reference: PositionReference, dt_s: float
@@ -98,9 +99,10 @@ class Gftsmc:
         dx, dy, dz = state.disturbance_acceleration_ned_m_s2
         ex, ey, ez = px - rx, py - ry, pz - rz
         dex, dey, dez = vx - rvx, vy - rvy, vz - rvz
-        ux, sx, bx = self._axis(ex, dex, ax_r, dx)
-        uy, sy, by = self._axis(ey, dey, ay_r, dy)
-        uz, sz, bz = self._axis(ez, dez, az_r, dz)
+        g = self.gains
+        ux, sx, bx = gftsmc_axis(g, ex, dex, ax_r - dx)
+        uy, sy, by = gftsmc_axis(g, ey, dey, ay_r - dy)
+        uz, sz, bz = gftsmc_axis(g, ez, dez, az_r - dz)
         ax, ay, az, hsat, vsat = limit_acceleration(ux, uy, uz, self.gains.limits)
         self._updates += 1
         if hsat or vsat:

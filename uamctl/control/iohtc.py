@@ -17,9 +17,13 @@ weights (3, 2, 1), so the settling time scales linearly with the weighted size o
 state; ``k > 0`` and ``υ > 0`` break that only near the origin.
 
 Observed property of this reconstruction, stated so nobody is surprised: inside ``|x| ≲ υ`` the
-σ_υ terms become ``|e1|^(4/3)/υ`` and ``|s|^(3/2)/υ``, so the linearisation at the origin has no
-damping (char. polynomial ``λ³ + (k4/υ)λ + (k3 + k·k4)/υ``): the error settles into a small
-residual oscillation whose size scales with υ instead of converging exactly (the tests measure it).
+σ_υ terms become ``|e1|^(4/3)/υ`` and ``|s|^(3/2)/υ``, the convergence there is no longer
+finite-time, and the linearisation at the origin is not Hurwitz (char. polynomial
+``λ³ + (k4/υ)λ + (k3 + k·k4)/υ``): the decay rests on the higher-order terms. Measured on the
+roll axis (tests/control/test_iohtc.py) with the defaults and an unknown d = 10 rad/s²: the
+error peaks below 1e-3 rad 2 s after a 0.2 rad step and falls about a decade per second after
+that (< 1e-6 rad by 5 s). A much smaller υ than the loop period can resolve chatters instead
+(υ = 0.2 mrad at 250 Hz leaves a 2e-6 rad limit cycle).
 
 Changes for a vehicle that flies: the torque is clamped to the plant's limits, ϑ is clamped to
 ``±integral_limit`` and frozen while the output is saturated in the direction ϑ pushes it.

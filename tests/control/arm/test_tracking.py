@@ -1,0 +1,52 @@
+"""NTSMC vs CTC vs PID (seed 002's comparison) and SMC on the same arm, trajectory and disturbance.
+
+Seed 002 (7-DOF mobile manipulator, links of 3-5 kg) ranks NTSMC < CTC < PID in RMS error. On
+our arm the ranking of the baselines flips: the links are light (≈0.1 kg) and the reflected
+rotor inertia dominates M, so the scaled disturbance (0.05 N·m) is a large *acceleration*
+(≈10 rad/s²) that CTC's K2 = 6.32 s⁻² turns into a large error, while seed 002's PID gains
+(KP = 6.5 N·m/rad) are very stiff for this arm. We assert only what holds — NTSMC is best and
+the barrier law is second; the numbers are printed for the report.
+"""
+
+import numpy as np
+from arm_sim import pick_trajectory, simulate
+
+from uamctl.control.arm.registry import make_arm_law
+from uamctl.model.arm_plant import ServoArm
+from uamctl.model.vehicle import load_vehicle
+
+ARM = ServoArm.from_vehicle(load_vehicle())
+TRAJ = pick_trajectory()
+
+
+def _runs(plant):
+    return {name: simulate(make_arm_law(name, ARM), plant, TRAJ) for name in ("ntsmc", "abstgsmc", "ctc", "pid", "smc")}
+
+
+def _report(title, runs):
+    print(f"\n{title}")
+    for name, r in runs.items():
+        print(f"  {name:9s} RMS {np.array2string(r.rms, precision=5)} rad   IADU {np.array2string(r.iadu, precision=1)} N·m")
+
+
+def test_nominal_plant_with_seed002_disturbance():
+    runs = _runs(ARM)
+    _report("nominal plant, disturbance 0.05·[cos, sin, cos](t) N·m", runs)
+    rms = {k: r.rms.mean() for k, r in runs.items()}
+    assert rms["ntsmc"] < rms["abstgsmc"] < min(rms["pid"], rms["ctc"], rms["smc"])
+    assert rms["ntsmc"] < 0.005  # below seed 000's 0.01 rad accuracy band
+    assert np.abs(runs["ctc"].error).max() > 0.1  # CTC is not robust (seed 003 eq. 15)
+    # Classical SMC with the whole supply as gain tracks but chatters (seed 003 Fig. 6).
+    assert runs["smc"].iadu.mean() > 100 * runs["ntsmc"].iadu.mean()
+
+
+def test_plant_heavier_than_the_model_with_payload():
+    """Seed 002's uncertainty sweep, its worst corner: +40 % link mass/inertia and a 0.15 kg
+    payload in the gripper the laws do not know about."""
+    plant = ServoArm.from_vehicle(load_vehicle()).scaled(1.4).with_payload(0.15)
+    runs = _runs(plant)
+    _report("plant +40 % and 0.15 kg payload, model nominal", runs)
+    rms = {k: r.rms.mean() for k, r in runs.items()}
+    assert rms["ntsmc"] < min(rms["ctc"], rms["pid"])
+    assert rms["abstgsmc"] < min(rms["ctc"], rms["pid"])
+    assert rms["ntsmc"] < 0.01

@@ -1,0 +1,143 @@
+"""Adaptive barrier-function super-twisting global sliding mode control (seed 004), *reconstructed*.
+
+The paper's equations were lost in extraction; this is control-spec §4's reconstruction, made
+concrete. Error ``e = q_d − q``, per joint:
+
+* linear surface ``s = ė + λ e``; **global** surface ``σ(t) = s(t) − s(0) e^(−κ t)``, so
+  ``σ(0) = 0``: no reaching phase (``s(0)`` is latched at the first update after ``reset()``).
+* **equivalent control** from ``σ̇ = 0`` on the nominal model ``M q̈ + h = u``:
+  ``u = M (q̈_d + λ ė + κ s(0) e^(−κ t) + w) + h``, which leaves ``σ̇ = −w − M⁻¹ d``.
+* **switching part** ``w = k σ + k1 ⌈σ⌋^(1/2) + z + K(t) sign(σ)``, ``ż = k2 sign(σ)``: a linear
+  term, the **super-twisting** pair (k1, k2), and the gain ``K``.
+* ``K`` is **adaptive** until the tracking error has entered the band ``ε`` (``|s| < ε`` and
+  ``|σ| < ε``, at time ``t̄``): ``K̇ = ρ |σ|`` while ``|σ| > dead_zone``, and a leakage
+  ``K̇ = −ℓ (K − K0)`` inside the dead zone — the drift stop of the paper's Remark (measurement
+  noise alone would otherwise make K grow without bound); ``K ≤ K_max``.
+* From ``t̄`` on, ``K`` is the **barrier function** ``K(σ) = k_b |σ| / (ε − |σ|)`` (positive
+  semi-definite, zero at σ = 0, unbounded at |σ| → ε; ``k_b`` scales it to the plant's
+  acceleration units, the spec's form is ``k_b = 1``), which keeps ``|σ| < ε`` without a
+  disturbance bound, and ``K sign(σ) = k_b σ/(ε − |σ|)`` is continuous.
+* **Sampled-time cap** (a change, not in the paper): ``K ≤ |σ| / Δt``, the gain that would bring
+  σ to zero in one sample. Near the band edge the continuous barrier's gain grows without bound;
+  sampled at Δt it would overshoot to the far side of the band and beyond — the guarantee is a
+  continuous-time one. Capped, the barrier term never overshoots. If σ still leaves the band (a
+  disturbance larger than the cap can hold in one step), the law falls back to the adaptive gain
+  (continuing from its last value) until σ is back inside, and counts the excursion
+  (``barrier_escapes``).
+
+Gains: the paper tunes its gains with a genetic algorithm on a weighted tracking-error fitness;
+its numbers are for a Stewart platform. The defaults here were set by hand for the default
+XL430 arm at 200 Hz (seed 004's 5 ms sampling) and are not the paper's. Anti-windup: ``z`` does
+not integrate on a joint whose output is saturated, and ``|z| ≤ z_max``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamctl.config.schema import ConfigError, param
+from uamctl.control.arm.common import check_dt, errors, sig
+from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
+from uamctl.control.arm.types import FloatArray, JointCommand, JointLawStatus, JointReference, JointState
+from uamctl.model.arm_plant import ServoArm
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AbstgsmcGains:
+    lam: float = param(15.0, unit="1/s", lo=1e-6, hi=1e3, doc="λ of the linear surface s = ė + λe")
+    kappa: float = param(4.0, unit="1/s", lo=1e-6, hi=1e3, doc="κ: decay rate of the global term s(0)e^(−κt)")
+    k_linear: float = param(10.0, unit="1/s", lo=0.0, hi=1e4, doc="k of the linear term kσ")
+    k1: float = param(5.0, unit="rad^½/s^1.5", lo=0.0, hi=1e4, doc="super-twisting proportional gain")
+    k2: float = param(50.0, unit="rad/s³", lo=0.0, hi=1e5, doc="super-twisting integral gain")
+    gain_initial: float = param(0.5, unit="rad/s²", lo=0.0, hi=1e4, doc="K0: adaptive gain at reset")
+    gain_max: float = param(200.0, unit="rad/s²", lo=0.0, hi=1e6, doc="bound of the adaptive gain")
+    adaptation_rate: float = param(50.0, unit="1/s²", lo=0.0, hi=1e6, doc="ρ of K̇ = ρ|σ|")
+    dead_zone: float = param(0.01, unit="rad/s", lo=0.0, hi=10.0, doc="|σ| below this does not adapt K")
+    leakage: float = param(0.5, unit="1/s", lo=0.0, hi=1e3, doc="ℓ: K relaxes to K0 at this rate inside the dead zone")
+    band: float = param(0.1, unit="rad/s", lo=1e-6, hi=100.0, doc="ε: barrier band of σ")
+    barrier_scale: float = param(10.0, unit="rad/s²", lo=1e-6, hi=1e5, doc="k_b of K = k_b|σ|/(ε−|σ|)")
+    barrier: bool = param(True, doc="use the barrier gain after entering the band (False = adaptive only)")
+    integral_max: float = param(100.0, unit="rad/s²", lo=0.0, hi=1e6, doc="bound of the super-twisting integral |z|")
+
+    def __post_init__(self) -> None:
+        if self.gain_max < self.gain_initial:
+            raise ConfigError("abstgsmc: gain_max must be >= gain_initial")
+
+
+class Abstgsmc:
+    name = "abstgsmc"
+
+    def __init__(self, arm: ServoArm, gains: AbstgsmcGains | None = None, output: ServoOutputOptions | None = None) -> None:
+        self.gains = gains or AbstgsmcGains()
+        self.arm = arm
+        self._out = ServoOutput(arm, output)
+        self.reset()
+
+    def reset(self) -> None:
+        n = self.arm.n_joints
+        self._s0: FloatArray | None = None
+        self._t_s = 0.0
+        self._z = np.zeros(n)
+        self._k = np.full(n, self.gains.gain_initial)
+        self._entered = np.zeros(n, dtype=bool)
+        self._last_sat = np.zeros(n, dtype=bool)
+        self.barrier_escapes = 0
+        self.entry_time_s = np.full(n, math.nan)
+        z = np.zeros(n)
+        self._status = JointLawStatus(z, z, z, z, self._k.copy(), z, np.zeros(n, dtype=bool))
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> JointLawStatus:
+        return self._status
+
+    def update(self, state: JointState, reference: JointReference, dt_s: float) -> JointCommand:
+        check_dt(dt_s)
+        g = self.gains
+        n = self.arm.n_joints
+        q, qd, e, ed, finite = errors(state, reference, n)
+        if not finite:
+            cmd = self._out.command(np.full(n, math.nan), q)
+            self._updates += 1
+            return cmd
+        with np.errstate(all="ignore"):
+            s = ed + g.lam * e
+            if self._s0 is None:
+                self._s0 = s.copy()
+            decay = self._s0 * math.exp(-g.kappa * self._t_s)
+            sigma = s - decay
+            a_sigma = np.abs(sigma)
+            inside = (a_sigma < g.band) & (np.abs(s) < g.band)
+            newly = inside & ~self._entered
+            self.entry_time_s = np.where(newly, self._t_s, self.entry_time_s)
+            self._entered |= inside
+            in_band = a_sigma < g.band
+            use_barrier = g.barrier & self._entered & in_band
+            self.barrier_escapes += int(np.any(g.barrier & self._entered & ~in_band))
+            barrier_gain = np.where(in_band, g.barrier_scale * a_sigma / np.maximum(g.band - a_sigma, 1e-12), g.gain_max)
+            barrier_gain = np.minimum(np.minimum(barrier_gain, a_sigma / dt_s), g.gain_max)
+            gain = np.where(use_barrier, barrier_gain, self._k)
+            sgn = np.sign(sigma)
+            w = g.k_linear * sigma + g.k1 * sig(sigma, 0.5) + self._z + gain * sgn
+            m, h = self.arm.terms(q, qd)
+            v = np.asarray(reference.acceleration_rad_s2, dtype=float) + g.lam * ed + g.kappa * decay + w
+            u = m @ v + h
+        cmd = self._out.command(u, q)
+        # Adaptation and integration after the output: they shape the next step.
+        if cmd.valid and np.all(np.isfinite(sigma)):
+            adapting = ~use_barrier
+            grow = a_sigma > g.dead_zone
+            k_next = np.where(grow, self._k + g.adaptation_rate * a_sigma * dt_s,
+                              self._k - g.leakage * (self._k - g.gain_initial) * dt_s)
+            self._k = np.where(adapting, np.clip(k_next, 0.0, g.gain_max), self._k)
+            z_next = np.clip(self._z + g.k2 * sgn * dt_s, -g.integral_max, g.integral_max)
+            self._z = np.where(cmd.saturated, self._z, z_next)
+        self._t_s += dt_s
+        self._updates += 1
+        self._saturated_steps += int(cmd.saturated.any())
+        self._status = JointLawStatus(e, ed, sigma, self._z.copy(), gain, cmd.torque_nm, cmd.saturated,
+                                      self._saturated_steps, self._updates)
+        return cmd

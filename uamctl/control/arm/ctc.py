@@ -1,0 +1,58 @@
+"""Computed-torque control of the arm joints (seeds 002 and 003, control-spec §4).
+
+    u = M(q) (q̈_d + K1 ė + K2 e) + h(q, q̇),      e = q_d − q
+
+so the nominal closed loop is ``ë + K1 ė + K2 e = 0`` (seed 003 eq. 14). Seed 002's gains
+K1 = 4.56 (on ė), K2 = 6.32 (on e) are the defaults. Not robust: a model error or a disturbance
+enters the error dynamics directly (seed 003 eq. 15). Clamped at the supply voltage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamctl.config.schema import param
+from uamctl.control.arm.common import check_dt, errors
+from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
+from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
+from uamctl.model.arm_plant import ServoArm
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CtcGains:
+    k1: float = param(4.56, unit="1/s", lo=0.0, hi=1e4, doc="K1, gain on the velocity error ė")
+    k2: float = param(6.32, unit="1/s²", lo=0.0, hi=1e6, doc="K2, gain on the position error e")
+
+
+class Ctc:
+    name = "ctc"
+
+    def __init__(self, arm: ServoArm, gains: CtcGains | None = None, output: ServoOutputOptions | None = None) -> None:
+        self.gains = gains or CtcGains()
+        self.arm = arm
+        self._out = ServoOutput(arm, output)
+        self.reset()
+
+    def reset(self) -> None:
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(z, z, z, z, z, z, np.zeros(self.arm.n_joints, dtype=bool))
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> JointLawStatus:
+        return self._status
+
+    def update(self, state: JointState, reference: JointReference, dt_s: float) -> JointCommand:
+        check_dt(dt_s)
+        q, qd, e, ed, _finite = errors(state, reference, self.arm.n_joints)
+        with np.errstate(all="ignore"):
+            m, h = self.arm.terms(q, qd)
+            u = m @ (np.asarray(reference.acceleration_rad_s2, dtype=float) + self.gains.k1 * ed + self.gains.k2 * e) + h
+        cmd = self._out.command(u, q)
+        self._updates += 1
+        self._saturated_steps += int(cmd.saturated.any())
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(e, ed, z, z, z, cmd.torque_nm, cmd.saturated, self._saturated_steps, self._updates)
+        return cmd

@@ -1,0 +1,83 @@
+"""Non-singular terminal sliding mode control of the arm joints (seed 002, control-spec §4).
+
+Error ``e = q_d − q``; with ``p > q`` positive odd integers and ``1 < p/q < 2``:
+
+    s = e + (1/β) ⌈ė⌋^(p/q)
+    u = M(q) (q̈_d + β (q/p) ⌈ė⌋^(2 − p/q) + ζ sat(s/Φ)) + h(q, q̇)
+
+``h = C q̇ + B q̇ + g`` (seed 003's servo-driven arm, :mod:`uamctl.model.arm_plant`). Published
+gains (seed 002): q = 3, p = 5, β = 8, ζ = 15, Φ = 0.009. The paper's ``sgn(s)`` is replaced by
+``sat(s/Φ)`` as the paper itself does (its eq. 12).
+
+**Why no singularity.** The terminal sliding mode (TSM) surface ``s = ė + β ⌈e⌋^(q/p)`` needs
+``β (q/p) |e|^(q/p − 1) ė`` in the control — unbounded at ``e = 0, ė ≠ 0`` (negative exponent).
+NTSMC puts the fractional power on ``ė`` instead: the control needs ``⌈ė⌋^(2 − p/q)``, and
+``2 − p/q = 1/3 > 0``, so every term is bounded for bounded states (tested). On the surface
+``ė = −⌈β e⌋^(q/p)``, which reaches ``e = 0`` in finite time.
+
+Saturation: ``u`` is clamped at the supply voltage by :class:`uamctl.control.arm.output.ServoOutput`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamctl.config.schema import ConfigError, param
+from uamctl.control.arm.common import check_dt, errors, sig
+from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
+from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
+from uamctl.model.arm_plant import ServoArm
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NtsmcGains:
+    q: int = param(3, unit="", lo=1, hi=99, doc="odd integer q of the exponent p/q")
+    p: int = param(5, unit="", lo=1, hi=199, doc="odd integer p of the exponent p/q (1 < p/q < 2)")
+    beta: float = param(8.0, unit="", lo=1e-6, hi=1e4, doc="β of s = e + (1/β)⌈ė⌋^(p/q)")
+    zeta: float = param(15.0, unit="rad/s²", lo=0.0, hi=1e5, doc="switching gain ζ")
+    boundary_layer: float = param(0.009, unit="rad", lo=1e-9, hi=10.0, doc="Φ of sat(s/Φ)")
+
+    def __post_init__(self) -> None:
+        if self.p % 2 == 0 or self.q % 2 == 0:
+            raise ConfigError("ntsmc: p and q must be odd integers")
+        if not 1.0 < self.p / self.q < 2.0:
+            raise ConfigError(f"ntsmc: need 1 < p/q < 2, got p/q = {self.p}/{self.q}")
+
+
+class Ntsmc:
+    name = "ntsmc"
+
+    def __init__(self, arm: ServoArm, gains: NtsmcGains | None = None, output: ServoOutputOptions | None = None) -> None:
+        self.gains = gains or NtsmcGains()
+        self.arm = arm
+        self._out = ServoOutput(arm, output)
+        self._r = self.gains.p / self.gains.q
+        self.reset()
+
+    def reset(self) -> None:
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(z, z, z, z, z, z, np.zeros(self.arm.n_joints, dtype=bool))
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> JointLawStatus:
+        return self._status
+
+    def update(self, state: JointState, reference: JointReference, dt_s: float) -> JointCommand:
+        check_dt(dt_s)
+        g = self.gains
+        q, qd, e, ed, _finite = errors(state, reference, self.arm.n_joints)
+        with np.errstate(all="ignore"):
+            s = e + sig(ed, self._r) / g.beta
+            m, h = self.arm.terms(q, qd)
+            v = np.asarray(reference.acceleration_rad_s2, dtype=float) + g.beta / self._r * sig(ed, 2.0 - self._r) \
+                + g.zeta * np.clip(s / g.boundary_layer, -1.0, 1.0)
+            u = m @ v + h
+        cmd = self._out.command(u, q)
+        self._updates += 1
+        self._saturated_steps += int(cmd.saturated.any())
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(e, ed, s, z, z, cmd.torque_nm, cmd.saturated, self._saturated_steps, self._updates)
+        return cmd

@@ -1,0 +1,71 @@
+"""PID on each arm joint (seed 002's baseline, control-spec §4).
+
+    u = KP e + KI ∫e dt + KD ė,      e = q_d − q
+
+Seed 002's gains KP = 6.5, KI = 3.5, KD = 1.25 are the defaults (N·m per rad, per rad·s, per
+rad/s). No model, no gravity compensation: the paper's baseline. Anti-windup: the integral does
+not grow on a joint whose output is saturated in the direction the error pushes, and is bounded
+by ``integral_limit``; ``reset()`` clears it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamctl.config.schema import param
+from uamctl.control.arm.common import check_dt, errors
+from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
+from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
+from uamctl.model.arm_plant import ServoArm
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PidGains:
+    kp: float = param(6.5, unit="N·m/rad", lo=0.0, hi=1e4, doc="proportional gain KP")
+    ki: float = param(3.5, unit="N·m/(rad·s)", lo=0.0, hi=1e4, doc="integral gain KI")
+    kd: float = param(1.25, unit="N·m·s/rad", lo=0.0, hi=1e4, doc="derivative gain KD")
+    integral_limit: float = param(1.0, unit="rad·s", lo=0.0, hi=1e3, doc="bound of |∫e dt| per joint")
+
+
+class Pid:
+    name = "pid"
+
+    def __init__(self, arm: ServoArm, gains: PidGains | None = None, output: ServoOutputOptions | None = None) -> None:
+        self.gains = gains or PidGains()
+        self.arm = arm
+        self._out = ServoOutput(arm, output)
+        self.reset()
+
+    def reset(self) -> None:
+        n = self.arm.n_joints
+        self._integral = np.zeros(n)
+        self._last_u = np.zeros(n)
+        z = np.zeros(n)
+        self._status = JointLawStatus(z, z, z, z, z, z, np.zeros(n, dtype=bool))
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> JointLawStatus:
+        return self._status
+
+    def update(self, state: JointState, reference: JointReference, dt_s: float) -> JointCommand:
+        check_dt(dt_s)
+        g = self.gains
+        q, _qd, e, ed, finite = errors(state, reference, self.arm.n_joints)
+        if finite:
+            limit = self.arm.torque_limit_nm
+            pushing_out = ((self._last_u >= limit) & (e > 0)) | ((self._last_u <= -limit) & (e < 0))
+            grown = np.clip(self._integral + e * dt_s, -g.integral_limit, g.integral_limit)
+            self._integral = np.where(pushing_out, self._integral, grown)
+        with np.errstate(all="ignore"):
+            u = g.kp * e + g.ki * self._integral + g.kd * ed
+        cmd = self._out.command(u, q)
+        self._last_u = cmd.torque_nm
+        self._updates += 1
+        self._saturated_steps += int(cmd.saturated.any())
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(e, ed, z, self._integral.copy(), z, cmd.torque_nm, cmd.saturated,
+                                      self._saturated_steps, self._updates)
+        return cmd

@@ -1,0 +1,71 @@
+"""Classical sliding mode control of the arm joints, no model in the law (seed 003 §3.2).
+
+    s = ė + c e,      u = τ0 sign(s),      e = q_d − q
+
+The law reaches and keeps the surface when, along the whole trajectory and for every joint,
+``τ0 > |M(q)(q̈_d + c ė) + h(q, q̇) + L|`` (seed 003 eq. 33): checked before flight by
+:func:`uamctl.control.arm.gain_validation.validate_smc_gains`. The default ``τ0`` is the whole
+supply (``Kt n/R · Vm``), as on the paper's hardware where the H-bridge voltage was the gain.
+``boundary_layer = 0`` is the paper's pure ``sign``; a positive Φ uses ``sat(s/Φ)`` instead (less
+chattering, a steady error inside the layer).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamctl.config.schema import ConfigError, param
+from uamctl.control.arm.common import check_dt, errors
+from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
+from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
+from uamctl.model.arm_plant import ServoArm
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SmcGains:
+    c: tuple[float, ...] = param((10.0, 10.0, 10.0), unit="1/s", lo=1e-6, hi=1e4, doc="surface slope c per joint")
+    gain_nm: tuple[float, ...] | None = param(None, unit="N·m", lo=0.0, hi=100.0, doc="τ0 per joint; unset = the supply limit Kt·n/R·Vm")
+    boundary_layer: float = param(0.0, unit="rad/s", lo=0.0, hi=100.0, doc="Φ of sat(s/Φ); 0 = pure sign (seed 003)")
+
+
+class Smc:
+    name = "smc"
+
+    def __init__(self, arm: ServoArm, gains: SmcGains | None = None, output: ServoOutputOptions | None = None) -> None:
+        self.gains = gains or SmcGains()
+        self.arm = arm
+        n = arm.n_joints
+        if len(self.gains.c) != n:
+            raise ConfigError(f"smc.c: expected {n} values, got {len(self.gains.c)}")
+        if self.gains.gain_nm is not None and len(self.gains.gain_nm) != n:
+            raise ConfigError(f"smc.gain_nm: expected {n} values, got {len(self.gains.gain_nm)}")
+        self._c = np.asarray(self.gains.c, dtype=float)
+        self._tau0 = arm.torque_limit_nm.copy() if self.gains.gain_nm is None else np.asarray(self.gains.gain_nm, dtype=float)
+        self._out = ServoOutput(arm, output)
+        self.reset()
+
+    def reset(self) -> None:
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(z, z, z, z, self._tau0.copy(), z, np.zeros(self.arm.n_joints, dtype=bool))
+        self._saturated_steps = 0
+        self._updates = 0
+
+    def status(self) -> JointLawStatus:
+        return self._status
+
+    def update(self, state: JointState, reference: JointReference, dt_s: float) -> JointCommand:
+        check_dt(dt_s)
+        q, _qd, e, ed, _finite = errors(state, reference, self.arm.n_joints)
+        with np.errstate(all="ignore"):
+            s = ed + self._c * e
+            phi = self.gains.boundary_layer
+            u = self._tau0 * (np.clip(s / phi, -1.0, 1.0) if phi > 0.0 else np.sign(s))
+        cmd = self._out.command(u, q)
+        self._updates += 1
+        self._saturated_steps += int(cmd.saturated.any())
+        z = np.zeros(self.arm.n_joints)
+        self._status = JointLawStatus(e, ed, s, z, self._tau0.copy(), cmd.torque_nm, cmd.saturated,
+                                      self._saturated_steps, self._updates)
+        return cmd
