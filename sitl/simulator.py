@@ -291,3 +291,133 @@ class Simulator:
         for ep in self.endpoints:
             if ep.link is not None:
                 ep.link.close()
+
+
+# ====================================================================== assembly
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SitlOptions:
+    """How ``uamctl sitl`` (and tests) assemble the SITL. Defaults are PX4 SITL's."""
+
+    vehicle_path: str | None = param(None, doc="vehicle TOML (None = the built-in default vehicle)")
+    params_path: str | None = param(None, doc="QGC .params file applied over PX4's defaults at boot")
+    api_port: int = param(14540, lo=1, hi=65535, doc="remote UDP port of the API/offboard link (MAVSDK udpin://0.0.0.0:14540)")
+    api_local_port: int = param(14580, lo=0, hi=65535, doc="local UDP port of the API link (0 = any free port)")
+    gcs_port: int = param(14550, lo=1, hi=65535, doc="remote UDP port of the GCS link (QGC)")
+    gcs_local_port: int = param(18570, lo=0, hi=65535, doc="local UDP port of the GCS link (0 = any free port)")
+    udp: bool = param(True, doc="open the two UDP links")
+    serial_pty: str | None = param(None, doc="stable symlink path of a serial (TELEM2-like) pty link; None = no serial link")
+    serial_baud: int = param(921600, lo=9600, hi=3000000, unit="bit/s", doc="baud rate the serial link is throttled to")
+    servo_pty: str | None = param(None, doc="symlink path of the Dynamixel bus pty; None = servos driven in-process only")
+    seed: int = param(0, lo=0, doc="seed of every random generator (physics gusts, sensor noise, link faults)")
+    physics_dt_s: float = param(0.001, unit="s", choices=(0.001, 0.0005), doc="physics step")
+    wind_ned_m_s: tuple[float, float, float] = param((0.0, 0.0, 0.0), unit="m/s", doc="steady wind at start")
+    gust_sigma_m_s: float = param(0.0, unit="m/s", lo=0.0, hi=20.0, doc="turbulent gust RMS at start")
+    faults: tuple[str, ...] = param((), doc="fault specs (see sitl.control_channel), applied at start or at their @time")
+    signing_key_path: str | None = param(None, doc="MAVLink 2 signing key file (32 bytes, or PX4's 40-byte layout)")
+    unix_time_at_boot_s: float | None = param(None, unit="s", doc="wall-clock time of SITL t=0 (signing timestamps); None = now")
+
+
+@dataclass(slots=True)
+class SitlRuntime:
+    sim: Simulator
+    control: object            # sitl.control_channel.SimControl
+    params: object             # sitl.px4.params.ParamStore
+    links: dict[str, Link]
+    servo_host: object | None = None
+
+    def describe(self) -> list[str]:
+        lines = [lk.describe() for lk in self.links.values()]
+        if self.servo_host is not None:
+            lines.append(f"servo bus: dynamixel pty {self.servo_host.path}")
+        return lines
+
+    def close(self) -> None:
+        self.sim.close()
+        if self.servo_host is not None:
+            self.servo_host.stop()
+
+
+def make_sensors(vehicle: object, params: object, seed: int) -> SensorsLike:
+    """The sensor models of ``sitl.sensors`` behind the simulator's ``sample`` contract."""
+    from sitl.sensors import SensorSuite  # noqa: PLC0415 (heavy, and owned by the physics helper)
+
+    return SensorSuite(vehicle, params=params, seed=seed)
+
+
+def make_stack(vehicle: object, params: object) -> FlightStack:
+    from sitl.px4.stack import Px4Stack  # noqa: PLC0415
+
+    return Px4Stack(params, vehicle)
+
+
+def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stack: FlightStack | None = None) -> SitlRuntime:
+    """Assemble the SITL from its parts. Raises ``ValueError``/``OSError`` naming the bad option."""
+    from sitl.control_channel import SimControl  # noqa: PLC0415
+    from sitl.links.serial_pty import PtySerialLink  # noqa: PLC0415
+    from sitl.links.udp import UdpLink  # noqa: PLC0415
+    from sitl.mavlink_server import LinkMode, ServerConfig  # noqa: PLC0415
+    from sitl.mavlink_server.streams import datarate_bytes_s  # noqa: PLC0415
+    from sitl.physics.disturbances import Disturbances  # noqa: PLC0415
+    from sitl.physics.plant import Plant  # noqa: PLC0415
+    from sitl.px4.params import ParamStore  # noqa: PLC0415
+    from sitl.servo.bus import ServoBus  # noqa: PLC0415
+    from uamctl.mavlink.codec import load_signing_key  # noqa: PLC0415
+    from uamctl.model.vehicle import load_vehicle  # noqa: PLC0415
+
+    vehicle = load_vehicle(options.vehicle_path)
+    params = ParamStore()
+    if options.params_path:
+        with open(options.params_path, encoding="utf-8") as fh:
+            params.load_qgc_params(fh.read())
+    key = load_signing_key(options.signing_key_path) if options.signing_key_path else None
+    disturbances = Disturbances(wind_ned_m_s=tuple(options.wind_ned_m_s), gust_sigma_m_s=options.gust_sigma_m_s)
+    plant = Plant(vehicle, timestep_s=options.physics_dt_s, seed=options.seed, disturbances=disturbances)
+    sensors = sensors if sensors is not None else make_sensors(vehicle, params, options.seed)
+    stack = stack if stack is not None else make_stack(vehicle, params)
+    tel = VehicleTelemetry()
+    sim = Simulator(plant, stack, sensors, telemetry=tel, servo_bus=None,
+                    timing=SimTiming(physics_dt_s=options.physics_dt_s))
+    servo_host = None
+    if options.servo_pty:
+        from sitl.servo.pty_host import PtyServoHost  # noqa: PLC0415
+
+        # The bus answers in SITL time (its watchdog and reply delays), read from the simulator.
+        servo_host = PtyServoHost(ServoBus(vehicle), clock=lambda: sim.time_s, link_path=options.servo_pty)
+        servo_host.start()
+        sim.servo_bus = servo_host
+    else:
+        sim.servo_bus = ServoBus(vehicle)
+    sysid = int(params.get("MAV_SYS_ID"))
+    boot_unix = options.unix_time_at_boot_s if options.unix_time_at_boot_s is not None else time.time()
+    links: dict[str, Link] = {}
+
+    def add(name: str, link: Link, mode: LinkMode, datarate: float | None, link_id: int) -> None:
+        cfg = ServerConfig(mode=mode, datarate_b_s=datarate, system_id=sysid, name=name, signing_key=key,
+                           signing_link_id=link_id, unix_time_at_boot_s=boot_unix)
+        server = Px4MavlinkServer(stack, params, tel, cfg, statustext_sink=sim.broadcast_statustext)
+        sim.add_endpoint(server, link)
+        links[name] = link
+
+    try:
+        if options.udp:
+            # PX4 SITL starts its UDP instances with -r 4000000 (4 MB/s).
+            add("api", UdpLink("api", options.api_local_port, options.api_port), LinkMode.ONBOARD, 4e6, 0)
+            add("gcs", UdpLink("gcs", options.gcs_local_port, options.gcs_port), LinkMode.NORMAL, 4e6, 1)
+        if options.serial_pty:
+            link = PtySerialLink("serial", options.serial_baud, symlink_path=options.serial_pty)
+            add("serial", link, LinkMode.ONBOARD, datarate_bytes_s(int(params.get("MAV_1_RATE")), options.serial_baud), 2)
+    except (OSError, ValueError):
+        for lk in links.values():
+            lk.close()
+        if servo_host is not None:
+            servo_host.stop()
+        raise
+    control = SimControl(sim, links)
+    runtime = SitlRuntime(sim, control, params, links, servo_host)
+    try:
+        for spec in options.faults:
+            control.apply_fault_spec(spec)
+    except ValueError:
+        runtime.close()
+        raise
+    return runtime

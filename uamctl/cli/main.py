@@ -19,6 +19,7 @@ COMMANDS: tuple[str, ...] = (
     "uamctl.cli.vehicle",
     "uamctl.cli.study",
     "uamctl.cli.params",
+    "uamctl.cli.sitl",
     "uamctl.cli.arm",
 )
 
