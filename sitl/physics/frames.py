@@ -72,14 +72,35 @@ def _canonical(q: Vec) -> Vec:
     return -q if q[0] < 0.0 else q
 
 
-def quat_ned_frd_to_enu_flu(q_ned_frd: ArrayLike) -> Vec:
-    """Attitude FRD->NED (w, x, y, z) -> MuJoCo's FLU->ENU, sign chosen with w >= 0."""
+def quat_ned_frd_to_enu_flu_reference(q_ned_frd: ArrayLike) -> Vec:
+    """``q_P ⊗ q ⊗ q_D`` by two Hamilton products (the definition; tests check the fast form)."""
     return _canonical(quat_mul(quat_mul(_Q_P, q_ned_frd), _Q_D))
 
 
+def _swap_frames(q: ArrayLike) -> Vec:
+    # q_P ⊗ (w, x, y, z) ⊗ q_D multiplied out: √½·(−(w+z), −(x+y), y−x, z−w); the map is its own
+    # inverse (up to sign), so it converts in both directions. Normalized, w >= 0.
+    w, x, y, z = (float(c) for c in q)
+    a, b, c, d = -(w + z), -(x + y), y - x, z - w
+    n = math.sqrt(a * a + b * b + c * c + d * d)
+    if a < 0.0:
+        n = -n
+    return np.array([a / n, b / n, c / n, d / n])
+
+
+def quat_ned_frd_to_enu_flu(q_ned_frd: ArrayLike) -> Vec:
+    """Attitude FRD->NED (w, x, y, z) -> MuJoCo's FLU->ENU, normalized, sign chosen with w >= 0."""
+    return _swap_frames(q_ned_frd)
+
+
 def quat_enu_flu_to_ned_frd(q_enu_flu: ArrayLike) -> Vec:
-    """MuJoCo attitude FLU->ENU (w, x, y, z) -> FRD->NED, sign chosen with w >= 0."""
-    return _canonical(quat_mul(quat_mul(_Q_P, q_enu_flu), _Q_D))
+    """MuJoCo attitude FLU->ENU (w, x, y, z) -> FRD->NED, normalized, sign chosen with w >= 0."""
+    return _swap_frames(q_enu_flu)
+
+
+def enu_to_ned_fast(v_enu: Vec) -> Vec:
+    """``enu_to_ned`` for a float64 array of length 3 (no input checking; the plant's hot path)."""
+    return np.array([v_enu[1], v_enu[0], -v_enu[2]])
 
 
 def quat_from_yaw_ned(yaw_rad: float) -> Vec:

@@ -23,38 +23,47 @@ What is in the model (names are part of the interface; ``Plant`` and tests look 
   ``kQ·ω² = (kQ/kT)·T``, ``s`` from ``Rotors.spin_directions()`` (+1 reacts about FRD +z, i.e.
   FLU −z). ``ctrlrange``/``actrange`` allow up to 2×max so a ``thrust_scale`` error fits.
 * ``landing_gear`` — rigid child body: four legs (``landing_gear.mass_kg`` spread over them) and
-  foot spheres ``foot0..foot3`` whose bottoms are ``landing_gear.height_m`` below the body origin.
+  foot spheres ``foot0..foot3`` whose bottoms are ``landing_gear.height_m`` below the body origin,
+  each inside a site of the same name with a ``touch`` sensor ``foot<k>`` (normal force, N).
+* sensors (in this order): ``accel`` (accelerometer at ``imu``, FLU, includes gravity reaction:
+  the specific force), ``gyro``, ``foot0..foot3``.
 * ``extra_mass<k>`` — rigid child bodies, one per point mass in ``extra_masses``.
 * The arm: one body per link, ``link_<name>``, each with hinge joint ``joint<k>`` (k = 1..n):
   a ``yaw`` joint about its parent's z axis (FRD, so FLU axis (0, 0, −1)), a ``pitch`` joint
   about its parent's y axis (FRD, FLU axis (0, −1, 0)). Zero pose: every link straight down
   (FRD +z); positive pitch swings forward. Link inertia: solid cylinder of ``mass_kg`` and
   ``radius_m`` over ``length_m`` with its CoM at ``com_m`` (``uamctl.model.kinematics`` uses the
-  same). Then ``wrist`` (fixed to the last link) carrying ``gripper_drive`` (hinge ``gripper`` =
-  servo 4's output shaft angle, 0 at Dynamixel tick 2048, positive = increasing tick) and the two
-  slide fingers ``finger_left``/``finger_right`` (joints ``finger_left``/``finger_right``,
-  0 = closed, positive opens), coupled to ``gripper`` by joint equalities so that the finger gap
-  is ``max_opening_m`` at ``open_position_tick`` and 0 at ``closed_position_tick``. Each finger's
-  CoM is half the gripper length past the wrist. Site ``tcp`` at the full gripper length.
+  same). Then ``wrist`` (fixed to the last link) with the fixed jaw ``jaw_fixed`` and the moving
+  jaw ``jaw`` on the slide joint ``gripper`` whose coordinate is the finger gap in metres
+  (0 = closed, ``max_opening_m`` = open; FLU +y). Servo 4's output shaft angle (0 at Dynamixel
+  tick 2048, positive = increasing tick) drives the gap through a linear mechanism:
+  ``gap = max_opening_m`` at ``open_position_tick``, 0 at ``closed_position_tick``
+  (:func:`gripper_geometry`). ``finger_mass_kg`` sits half the gripper length past the wrist, on
+  the arm axis when open (see the jaw layout comment in the code). Site ``tcp`` at the full gripper length.
 * actuators ``servo1..servoN`` then ``servo_gripper`` (after the motors, servo-ID order as in the
   vehicle file): ``general`` with ``gain = Kt·n/R`` on ``ctrl`` = terminal voltage and velocity bias
   ``−Kt·Ke·n²/R`` (DC motor with the electrical pole neglected; constants from
   ``uamctl.model.servo_motor.MotorConstants``), joint ``armature = J_rotor·n²`` and
-  ``damping = friction + link damping``.
+  ``damping = friction + link damping``. ``servo_gripper`` acts on the gap with
+  ``gear = 1/(dgap/dθ)``, so its actuator length/velocity are the servo shaft's (minus the closed
+  angle) and armature and friction are reflected through the same ratio squared.
 * ``payload`` (if ``payload=True``) — free cylinder (freejoint ``payload_free``) standing on the
   static ``pedestal`` at ``payload.position_ned_m``; weld equality ``grasp`` (wrist ↔ payload,
-  inactive) that the plant activates when the fingers close on it.
+  inactive) that the plant activates when the jaws close on it.
 * ``ground`` plane at NED z = 0.
 
 Generalized coordinates (MuJoCo order, stable):
 
-    qpos = [vehicle pos ENU (3), vehicle quat FLU->ENU (4), joint1..jointN, gripper,
-            finger_left, finger_right, payload pos ENU (3), payload quat (4)]
-    qvel = [vehicle lin. vel ENU (3), vehicle ang. vel FLU (3), joint1..N rates, gripper,
-            finger_left, finger_right, payload lin (3), payload ang (3)]
+    qpos = [vehicle pos ENU (3), vehicle quat FLU->ENU (4), joint1..jointN (rad), gripper gap (m),
+            payload pos ENU (3), payload quat (4)]
+    qvel = [vehicle lin. vel ENU (3), vehicle ang. vel FLU (3), joint1..N rates, gap rate,
+            payload lin (3), payload ang (3)]
 
 (the payload entries only if ``payload=True``). With the default 3-joint arm: the joints are
 ``qpos[7:10]`` / ``qvel[6:9]``; :func:`joint_indices` gives them for any model.
+
+Sleeping (MuJoCo's island sleep) is enabled: the payload resting on its pedestal goes to sleep and
+costs nothing until the vehicle touches it or the plant welds it; the vehicle never sleeps.
 
 Contacts: ground and pedestal (type 1) touch the vehicle's geoms (type 2) and the payload
 (type 4); the payload touches the vehicle; the vehicle never collides with itself.
@@ -167,7 +176,7 @@ def build_mjcf(
     root = ET.Element("mujoco", model=vehicle.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     opt = _sub(root, "option", timestep=timestep_s, gravity="0 0 -9.80665", integrator="implicitfast")
-    _sub(opt, "flag", multiccd="enable")
+    _sub(opt, "flag", multiccd="enable", sleep="enable")
     size = ET.SubElement(root, "visual")
     _sub(size, "global", offwidth="1280", offheight="720")
     default = ET.SubElement(root, "default")
@@ -179,7 +188,7 @@ def build_mjcf(
          rgba="0.45 0.5 0.45 1")
     _sub(world, "light", pos="0 0 5", dir="0 0 -1", directional="true")
 
-    veh = _sub(world, "body", name="vehicle", pos="0 0 1")
+    veh = _sub(world, "body", name="vehicle", pos="0 0 1", sleep="never")
     _sub(veh, "freejoint", name="vehicle_free")
     ix, iy, iz = body.inertia_kg_m2
     _sub(veh, "inertial", pos="0 0 0", mass=body.mass_kg, diaginertia=(ix, iy, iz))
@@ -207,6 +216,7 @@ def build_mjcf(
              rgba="0.1 0.1 0.1 1")
         _sub(lg, "geom", name=f"foot{k}", type="sphere", pos=bottom, size=FOOT_RADIUS_M,
              mass=0.2 * gear.mass_kg / 4.0 if gear.mass_kg > 0 else 0.0, rgba="0.1 0.1 0.1 1")
+        _sub(lg, "site", name=f"foot{k}", pos=bottom, size=1.5 * FOOT_RADIUS_M)
     if gear.mass_kg <= 0.0:
         _sub(lg, "inertial", pos="0 0 0", mass="1e-6", diaginertia="1e-9 1e-9 1e-9")
 
@@ -240,29 +250,33 @@ def build_mjcf(
     _sub(wrist, "geom", name="palm", type="box", size=(0.015, 0.5 * g.max_opening_m + FINGER_THICKNESS_M, 0.006),
          pos=(0.0, 0.0, -0.006), conaffinity=_CT_GROUND | _CT_PAYLOAD, rgba="0.3 0.3 0.3 1")
     _sub(wrist, "site", name="tcp", pos=(0.0, 0.0, -g.length_m), size="0.006")
-    drive = _sub(wrist, "body", name="gripper_drive")
-    lo_g, hi_g = sorted((grip.closed_rad, grip.open_rad))
-    _sub(drive, "joint", name="gripper", type="hinge", axis="0 0 -1", range=(lo_g, hi_g),
-         armature=motor.reflected_inertia_kg_m2, damping=damping_extra)
-    _sub(drive, "inertial", pos="0 0 0", mass="1e-6", diaginertia="1e-9 1e-9 1e-9")
+    # One moving jaw on a slide joint (the gap), one jaw fixed to the wrist: a single DOF, so no
+    # coupling constraint has to be solved every step. The fixed jaw's inner face sits half a
+    # payload diameter from the arm axis, so a grasped payload is centred under the arm. The moving
+    # jaw is a light plate (a quarter of finger_mass_kg); the fixed side (jaw, horn, linkage) holds
+    # the rest with its CoM placed so that the open gripper's CoM is on the arm axis. The CoM then
+    # moves by (moving mass)·(max_opening - d)/(finger mass) between open and grasped: < 5 mm.
     finger_len = max(g.length_m - 0.012, 0.01)
-    for side, sgn in (("left", 1.0), ("right", -1.0)):
-        fb = _sub(wrist, "body", name=f"finger_{side}", pos=(0.0, sgn * 0.5 * FINGER_THICKNESS_M, 0.0))
-        _sub(fb, "joint", name=f"finger_{side}", type="slide", axis=(0.0, sgn, 0.0),
-             range=(0.0, 0.5 * g.max_opening_m), damping="0.5")
-        fm = max(0.5 * g.finger_mass_kg, 1e-4)
-        _sub(fb, "inertial", pos=(0.0, 0.0, -0.5 * g.length_m), mass=fm, diaginertia=(1e-6, 1e-6, 1e-6))
-        _sub(fb, "geom", name=f"finger_{side}", type="box",
-             size=(0.012, 0.5 * FINGER_THICKNESS_M, 0.5 * finger_len),
-             pos=(0.0, 0.0, -0.012 - 0.5 * finger_len), conaffinity=_CT_GROUND | _CT_PAYLOAD,
-             friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
+    y_fixed = -0.5 * min(2.0 * vehicle.payload.radius_m, g.max_opening_m)
+    jaw_half = (0.012, 0.5 * FINGER_THICKNESS_M, 0.5 * finger_len)
+    jaw_z = -0.012 - 0.5 * finger_len
+    m_move = max(0.25 * g.finger_mass_kg, 1e-4)
+    m_fix = max(g.finger_mass_kg - m_move, 1e-4)
+    y_move_open = y_fixed + g.max_opening_m + jaw_half[1]
+    y_fix_com = -m_move * y_move_open / m_fix   # arm-axis frame
+    fixed = _sub(wrist, "body", name="jaw_fixed", pos=(0.0, y_fixed, 0.0))
+    _sub(fixed, "inertial", pos=(0.0, y_fix_com - y_fixed, -0.5 * g.length_m), mass=m_fix, diaginertia=(1e-6, 1e-6, 1e-6))
+    _sub(fixed, "geom", name="jaw_fixed", type="box", size=jaw_half, pos=(0.0, -jaw_half[1], jaw_z),
+         conaffinity=_CT_GROUND | _CT_PAYLOAD, friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
+    jaw = _sub(wrist, "body", name="jaw", pos=(0.0, y_fixed, 0.0))
+    k = grip.gap_per_rad_m
+    _sub(jaw, "joint", name="gripper", type="slide", axis="0 1 0", range=(0.0, g.max_opening_m),
+         armature=motor.reflected_inertia_kg_m2 / (k * k), damping=damping_extra / (k * k))
+    _sub(jaw, "inertial", pos=(0.0, jaw_half[1], -0.5 * g.length_m), mass=m_move, diaginertia=(1e-6, 1e-6, 1e-6))
+    _sub(jaw, "geom", name="jaw", type="box", size=jaw_half, pos=(0.0, jaw_half[1], jaw_z),
+         conaffinity=_CT_GROUND | _CT_PAYLOAD, friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
 
     equality = ET.SubElement(root, "equality")
-    half = 0.5 * grip.gap_per_rad_m
-    for side in ("left", "right"):
-        _sub(equality, "joint", name=f"finger_{side}_coupling", joint1=f"finger_{side}", joint2="gripper",
-             polycoef=(-half * grip.closed_rad, half, 0.0, 0.0, 0.0), solref="0.005 1")
-
     if payload:
         pl = vehicle.payload
         base_enu = ned_to_enu(pl.position_ned_m)
@@ -289,13 +303,17 @@ def build_mjcf(
     kv = motor.back_emf_damping_nm_s
     names = [f"joint{k}" for k in range(1, len(arm.links) + 1)] + ["gripper"]
     for k, jn in enumerate(names, start=1):
+        # the gripper servo acts on the gap through the mechanism: gear = servo rad per metre
+        gear = 1.0 / grip.gap_per_rad_m if jn == "gripper" else 1.0
         _sub(act, "general", name=("servo_gripper" if jn == "gripper" else f"servo{k}"), joint=jn,
-             gaintype="fixed", gainprm=motor.torque_per_volt_nm_v, biastype="affine", biasprm=(0.0, 0.0, -kv),
-             ctrlrange=(-motor.supply_v, motor.supply_v))
+             gear=(gear, 0, 0, 0, 0, 0), gaintype="fixed", gainprm=motor.torque_per_volt_nm_v,
+             biastype="affine", biasprm=(0.0, 0.0, -kv), ctrlrange=(-motor.supply_v, motor.supply_v))
 
     sensor = ET.SubElement(root, "sensor")
     _sub(sensor, "accelerometer", name="accel", site="imu")
     _sub(sensor, "gyro", name="gyro", site="imu")
+    for k in range(4):
+        _sub(sensor, "touch", name=f"foot{k}", site=f"foot{k}")
 
     ET.indent(root)
     return ET.tostring(root, encoding="unicode")
@@ -305,21 +323,16 @@ def build_mjcf(
 class JointIndices:
     """Addresses of the arm joints in a compiled model (servo-ID order: joints then gripper)."""
 
-    qpos: np.ndarray     # joint1..N, gripper
+    qpos: np.ndarray     # joint1..N (rad), gripper (gap, m)
     qvel: np.ndarray
-    fingers_qpos: np.ndarray
-    fingers_qvel: np.ndarray
 
 
 def joint_indices(model: mujoco.MjModel, n_arm_joints: int) -> JointIndices:
     names = [f"joint{k}" for k in range(1, n_arm_joints + 1)] + ["gripper"]
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
-    fids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"finger_{s}") for s in ("left", "right")]
     return JointIndices(
         qpos=np.array([model.jnt_qposadr[i] for i in ids]),
         qvel=np.array([model.jnt_dofadr[i] for i in ids]),
-        fingers_qpos=np.array([model.jnt_qposadr[i] for i in fids]),
-        fingers_qvel=np.array([model.jnt_dofadr[i] for i in fids]),
     )
 
 

@@ -16,6 +16,7 @@ from sitl.physics.frames import (
     quat_enu_flu_to_ned_frd,
     quat_from_yaw_ned,
     quat_ned_frd_to_enu_flu,
+    quat_ned_frd_to_enu_flu_reference,
 )
 from sitl.physics.mjcf import build_mjcf, compile_model, gripper_geometry, joint_indices
 from uamctl.model.vehicle import load_vehicle
@@ -42,6 +43,7 @@ def test_frame_conversion_matches_matrices():
         r_ned_frd = _quat_to_mat(q)
         q_enu = quat_ned_frd_to_enu_flu(q)
         np.testing.assert_allclose(_quat_to_mat(q_enu), p @ r_ned_frd @ d, atol=1e-12)
+        np.testing.assert_allclose(q_enu, quat_ned_frd_to_enu_flu_reference(q), atol=1e-12)
         back = quat_enu_flu_to_ned_frd(q_enu)
         np.testing.assert_allclose(_quat_to_mat(back), r_ned_frd, atol=1e-12)
         v = rng.normal(size=3)
@@ -55,7 +57,7 @@ def test_frame_conversion_matches_matrices():
 
 def test_model_compiles_with_documented_layout(vehicle):
     m = compile_model(vehicle)
-    assert (m.nq, m.nv) == (20, 18)
+    assert (m.nq, m.nv) == (18, 16)
     ji = joint_indices(m, 3)
     assert list(ji.qpos) == [7, 8, 9, 10] and list(ji.qvel) == [6, 7, 8, 9]
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
@@ -65,7 +67,7 @@ def test_model_compiles_with_documented_layout(vehicle):
     np.testing.assert_allclose(m.dof_damping[:3], vehicle.body.drag_linear_n_per_m_s)
     np.testing.assert_allclose(m.dof_damping[3:6], vehicle.body.drag_angular_nm_per_rad_s)
     no_payload = compile_model(vehicle, payload=False, drag=False)
-    assert no_payload.nq == 13 and not no_payload.dof_damping[:6].any()
+    assert no_payload.nq == 11 and not no_payload.dof_damping[:6].any()
 
 
 def test_rotor_sites_and_spin_torque_signs(vehicle):

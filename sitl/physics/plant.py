@@ -1,0 +1,533 @@
+"""The UAM plant: coupled quadrotor + arm multibody physics on MuJoCo, as a step function.
+
+Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only this)::
+
+    plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=Disturbances())
+    plant.reset(position_ned_m=(0, 0, 0), yaw_rad=0.0, joint_rad=None)  # None = home pose
+    plant.set_motor_commands(u, armed=True)     # (4,) normalized 0..1, PX4 order 0 FR 1 RL 2 FL 3 RR
+    plant.set_servo_voltages(v)                 # (n_servos,) terminal volts, servo-ID order
+    plant.advance(n_steps)                      # n native MuJoCo steps, inputs held
+    plant.truth() -> sitl.types.TruthState      # NED/FRD ground truth now
+    plant.time_s                                # SITL time since reset (s)
+    plant.timestep_s, plant.n_servos, plant.servo_ids
+    plant.servo_positions_rad(), plant.servo_velocities_rad_s()   # (n_servos,) output shafts
+    plant.servo_torques_nm()                    # (n_servos,) motor torque each servo applies
+    # faults and disturbances, at any time (take effect at the next advance):
+    plant.set_wind(wind_ned_m_s, gust_sigma_m_s=None, gust_time_constant_s=None)
+    plant.fail_motor(i, thrust_scale=0.0)       # thrust loss of one motor (1.0 = restore)
+    plant.set_joint_load(servo_index, torque_nm)  # external torque on one servo output (stall)
+    plant.set_point_mass(slot, mass_kg, position_frd_m)  # mass on the frame (slots: config + 2)
+    plant.attach_payload()  /  plant.release_payload()
+    plant.model, plant.data                     # the MuJoCo objects (read-only for others)
+
+Servo order ("servo-ID order"): the arm joints as listed in the vehicle file (joint 1 yaw,
+joints 2-3 pitch; IDs 1, 2, 3 in the default vehicle) then the gripper (ID 4). A joint servo's
+output angle *is* its joint angle (0 = arm straight down; 0 rad = Dynamixel tick 2048); the
+gripper servo's output angle maps to the finger gap as in ``sitl.physics.mjcf.gripper_geometry``.
+
+Step-function design (style.md §6): inputs are held between calls, ``advance(n)`` runs
+``mujoco.mj_step(model, data, nstep=n)`` natively; all per-step dynamics live in MuJoCo:
+
+* rotors: ``dyntype="filter"`` actuators (first-order lag ``rotors.time_constant_s`` on the thrust,
+  the small-signal equivalent of a lag on rotor speed, and what PX4 SIH does), yaw drag torque
+  ``kQ·ω² = (kQ/kT)·T`` through the actuator gear, spin directions from ``Rotors.spin_directions``.
+  The thrust curve ``T/Tmax = (1-a)c + a c²``, the idle offset ``c = idle + (1-idle)·u`` when armed
+  and the per-motor scaling (faults, ``thrust_scale``) are applied to ``ctrl`` by
+  ``set_motor_commands``. Rotor speed in ``truth()`` is ``ωmax·sqrt(T/(Tmax·thrust_scale))``.
+* servos: ``general`` actuators, ``τ = (Kt·n/R)·V − (Kt·Ke·n²/R)·q̇`` with armature ``J·n²`` and
+  damping ``b_f + link damping`` (``uamctl.model.servo_motor.MotorConstants``). The armature
+  ignores the rotor's own angular momentum ``J·n·q̇`` (about 1 % of a link's), so MuJoCo conserves
+  the momentum of the rigid bodies only.
+* body drag: free-joint damping (``-KDV·v`` world, ``-KDW·ω`` body), exact and implicit.
+
+Updated once per ``advance`` (held over its ``n`` steps, so call it at the flight stack's rate):
+wind force ``KDV·w`` (steady + Ornstein-Uhlenbeck gust, exact discretisation, seeded) and the rotor
+gyroscopic torque ``−ω × h``, ``h = −Jr·Σ sᵢωᵢ·ẑ_FRD``, both through ``xfrc_applied``; joint loads
+through ``qfrc_applied``; the grasp check (weld on when the fingers have closed on the payload,
+off when they open). Not modelled: the rotor spin-up reaction torque ``Jr·ω̇``, blade flapping,
+ground effect, battery sag on thrust (the battery model is in ``sitl.sensors``).
+
+Truth timing: positions, velocities and attitude are at ``time_s``; the specific force and the
+angular acceleration come from the last step's dynamics (evaluated at ``time_s - timestep_s``,
+the start of that step): one physics step old, as an IMU sample is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sitl.physics.disturbances import Disturbances, PointMass
+from sitl.physics.frames import (
+    ned_to_enu,
+    quat_from_yaw_ned,
+    quat_ned_frd_to_enu_flu,
+)
+from sitl.physics.mjcf import (
+    apply_body_drag,
+    build_mjcf,
+    gripper_geometry,
+    joint_indices,
+)
+from sitl.physics.wind import GustProcess
+from sitl.types import TruthState
+from uamctl.model.servo_motor import MotorConstants
+from uamctl.model.vehicle import Vehicle
+
+SPARE_MASS_SLOTS = 2
+_GRASP_CLOSE_MARGIN_M = 0.003   # gap within this of the payload diameter = fingers on it
+_GRASP_RELEASE_MARGIN_M = 0.008  # opened this far past the diameter = let go
+_FLU = np.array([1.0, -1.0, -1.0])  # FRD <-> FLU component signs (see sitl.physics.frames)
+
+
+def true_vehicle(vehicle: Vehicle, disturbances: Disturbances) -> Vehicle:
+    """The vehicle the physics flies: the file's vehicle with the model-parameter errors applied."""
+    d = disturbances
+    if d.mass_scale == 1.0 and d.inertia_scale == 1.0:
+        return vehicle
+    body = dataclasses.replace(
+        vehicle.body,
+        mass_kg=vehicle.body.mass_kg * d.mass_scale,
+        inertia_kg_m2=tuple(i * d.inertia_scale for i in vehicle.body.inertia_kg_m2),  # type: ignore[arg-type]
+    )
+    return dataclasses.replace(vehicle, body=body)
+
+
+def thrust_fraction(u: np.ndarray, curve_quadratic: float, idle: float, armed: bool) -> np.ndarray:
+    """ESC command to thrust/max: ``c = idle + (1-idle)·clip(u)`` when armed, 0 when disarmed."""
+    if not armed:
+        return np.zeros_like(u)
+    c = idle + (1.0 - idle) * np.clip(u, 0.0, 1.0)
+    return (1.0 - curve_quadratic) * c + curve_quadratic * c * c
+
+
+def hover_command(vehicle: Vehicle, extra_mass_kg: float = 0.0, thrust_scale: float = 1.0) -> float:
+    """The normalized motor command ``u`` (armed, all four equal) whose thrust equals the weight."""
+    r = vehicle.rotors
+    f = vehicle.hover_thrust_fraction(extra_mass_kg) / thrust_scale
+    a = r.thrust_curve_quadratic
+    c = f if a == 0.0 else (-(1.0 - a) + math.sqrt((1.0 - a) ** 2 + 4.0 * a * f)) / (2.0 * a)
+    return (c - r.idle_command) / (1.0 - r.idle_command)
+
+
+class Plant:
+    """Quadrotor + arm + gripper + payload physics (see the module docstring for the API)."""
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        *,
+        timestep_s: float = 0.001,
+        seed: int = 0,
+        disturbances: Disturbances | None = None,
+    ) -> None:
+        disturbances = Disturbances() if disturbances is None else disturbances
+        self.vehicle = vehicle
+        self.disturbances = disturbances
+        self._true = true_vehicle(vehicle, disturbances)
+        n_links = len(vehicle.arm.links)
+        slots = list(disturbances.point_masses) + [
+            PointMass(mass_kg=0.0, position_frd_m=(0.0, 0.0, 0.0)) for _ in range(SPARE_MASS_SLOTS)
+        ]
+        xml = build_mjcf(self._true, payload=True, extra_masses=[(max(p.mass_kg, 1e-9), p.position_frd_m) for p in slots],
+                         timestep_s=timestep_s)
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        apply_body_drag(self.model, self._true)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.timestep_s = float(m.opt.timestep)
+        self._rng = np.random.default_rng(seed)
+        self._motor = MotorConstants.from_vehicle(vehicle)
+        self._grip = gripper_geometry(vehicle)
+        self.n_joints = n_links
+        self.n_servos = n_links + 1
+        self.servo_ids = tuple(lk.servo_id for lk in vehicle.arm.links) + (vehicle.arm.gripper.servo_id,)
+        ji = joint_indices(m, n_links)
+        self._jq, self._jv = ji.qpos, ji.qvel
+        # the arm joints are consecutive coordinates (one hinge each, in chain order): slices
+        if not (np.all(np.diff(ji.qpos) == 1) and np.all(np.diff(ji.qvel) == 1)):
+            raise RuntimeError("mjcf: arm joint coordinates are not consecutive")
+        self._jq_arm = slice(int(ji.qpos[0]), int(ji.qpos[0]) + n_links)
+        self._jv_arm = slice(int(ji.qvel[0]), int(ji.qvel[0]) + n_links)
+        self._jq_grip, self._jv_grip = int(ji.qpos[-1]), int(ji.qvel[-1])
+
+        def bid(name: str) -> int:
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+        def gid(name: str) -> int:
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+        self._b_vehicle, self._b_wrist, self._b_payload = bid("vehicle"), bid("wrist"), bid("payload")
+        self._mass_slots = [bid(f"extra_mass{k}") for k in range(len(slots))]
+        for k, p in enumerate(slots):
+            m.body_mass[self._mass_slots[k]] = p.mass_kg
+        self._set_const()
+        self._n_config_masses = len(disturbances.point_masses)
+        self._g_ground = gid("ground")
+        self._g_feet = np.array([gid(f"foot{k}") for k in range(4)])
+        self._eq_grasp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "grasp")
+        self._payload_qpos = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "payload_free")])
+        self._payload_qvel = int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "payload_free")])
+        self._accel_adr = int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "accel")])
+        self._servo_act = np.arange(4, 4 + self.n_servos)
+        self._joint_dof_for_servo = np.asarray(ji.qvel)
+        pl = vehicle.payload
+        self._payload_diameter_m = 2.0 * pl.radius_m
+        finger_len = max(vehicle.arm.gripper.length_m - 0.012, 0.01)
+        y_fixed = -0.5 * min(self._payload_diameter_m, vehicle.arm.gripper.max_opening_m)
+        # where a payload held by the jaws sits, wrist frame (FLU): see mjcf.py's jaw layout
+        # (its top just clear of the palm and the last link's end cap)
+        top_m = 0.012 + max(vehicle.arm.links[-1].radius_m - 0.012, 0.0) + 0.005
+        self._grasp_center_local = np.array([0.0, y_fixed + 0.5 * self._payload_diameter_m, -(top_m + 0.5 * pl.height_m)])
+        self._grasp_reach_m = 0.5 * finger_len + 0.5 * pl.height_m
+        # Standing height of the body origin: gear feet on the ground, plus what the contact sinks.
+        self._stand_height_m = vehicle.landing_gear.height_m
+
+        rot = vehicle.rotors
+        self._curve_a = rot.thrust_curve_quadratic
+        self._idle = rot.idle_command
+        self._tmax = rot.max_thrust_n
+        self._wmax = rot.max_speed_rad_s
+        self._jr = rot.rotor_inertia_kg_m2
+        self._spins_list = [float(x) for x in rot.spin_directions()]
+        self._kdv = vehicle.body.drag_linear_n_per_m_s
+        self._thrust_scale = disturbances.thrust_scale
+        self._inv_tmax_scaled = 1.0 / (self._tmax * self._thrust_scale)
+        self._jr_k = self._jr * self._wmax / math.sqrt(self._thrust_scale)  # Jr·ω per sqrt(act)
+        self._motor_scale = np.array(disturbances.motor_thrust_scale, dtype=float)
+        self._motor_scale_list = self._motor_scale.tolist()
+        self._u = (0.0, 0.0, 0.0, 0.0)
+        self._armed = False
+        self._supply_v = self._motor.supply_v
+        self._wind_ned = np.array(disturbances.wind_ned_m_s, dtype=float)
+        self._gust = GustProcess(disturbances.gust_sigma_m_s, disturbances.gust_time_constant_s, self._rng)
+        self._gust_ned = self._gust.gust_ned_m_s
+        self._joint_load = np.zeros(self.n_servos)
+        loads = disturbances.joint_load_nm
+        if len(loads) > self.n_servos:
+            raise ValueError(f"disturbances.joint_load_nm: {len(loads)} values for {self.n_servos} servos")
+        self._joint_load[: len(loads)] = loads
+        self._loads_dirty = True
+        # Views into MjData, cached: each attribute access on MjData builds a new numpy view.
+        dd = self.data
+        self._xfrc_vehicle = dd.xfrc_applied[self._b_vehicle]
+        self._ctrl, self._act, self._qpos, self._qvel, self._qacc = dd.ctrl, dd.act, dd.qpos, dd.qvel, dd.qacc
+        self._sensordata = dd.sensordata
+        self._xmat_vehicle = dd.xmat[self._b_vehicle]
+        self._touch_adr = int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "foot0")])
+        self._attached = False
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def payload_attached(self) -> bool:
+        return self._attached
+
+    def reset(
+        self,
+        position_ned_m: ArrayLike = (0.0, 0.0, 0.0),
+        yaw_rad: float = 0.0,
+        joint_rad: ArrayLike | None = None,
+    ) -> None:
+        """Start over at time 0, level at ``yaw_rad``, joints at ``joint_rad`` (None = home), rotors
+        stopped, servos unpowered, gripper open (closed on the payload if ``payload_in_gripper``).
+
+        The vehicle stands on its gear on the ground at the north/east of ``position_ned_m``; a
+        down value above the standing height (more negative) starts it in the air there.
+        The gust state restarts from zero; the random generator continues (one seed, one run).
+        """
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        pos = np.asarray(position_ned_m, dtype=float)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"reset: position_ned_m must be 3 finite numbers, got {position_ned_m!r}")
+        down = min(pos[2], -self._stand_height_m)
+        d.qpos[0:3] = ned_to_enu((pos[0], pos[1], down))
+        d.qpos[3:7] = quat_ned_frd_to_enu_flu(quat_from_yaw_ned(yaw_rad))
+        q = np.array([lk.home_rad for lk in self.vehicle.arm.links]) if joint_rad is None else np.asarray(joint_rad, dtype=float)
+        if q.shape != (self.n_joints,):
+            raise ValueError(f"reset: joint_rad needs {self.n_joints} values, got {q.shape}")
+        d.qpos[self._jq_arm] = q
+        self._set_gripper_gap(self._grip.max_opening_m)
+        self._attached = False
+        d.eq_active[self._eq_grasp] = 0
+        self._gust.reset()
+        self._gust_ned = self._gust.gust_ned_m_s
+        self._u = (0.0, 0.0, 0.0, 0.0)
+        self._armed = False
+        d.ctrl[:] = 0.0
+        if self.disturbances.payload_in_gripper:
+            self.attach_payload()
+        mujoco.mj_forward(m, d)
+        self._loads_dirty = True
+        self._apply_external()
+
+    def _set_gripper_gap(self, gap_m: float) -> None:
+        d = self.data
+        d.qpos[self._jq_grip] = gap_m
+
+    # ------------------------------------------------------------------ inputs
+
+    def set_motor_commands(self, u: ArrayLike, armed: bool = True) -> None:
+        """Normalized ESC commands 0..1 (PX4 order); values outside are saturated.
+
+        Armed: ``c = idle + (1-idle)·u`` then the thrust curve; disarmed: rotors stop (lag still
+        applies). A non-finite command is a bug in the caller and raises ``ValueError``.
+        """
+        try:
+            u0, u1, u2, u3 = (float(x) for x in u)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise ValueError(f"set_motor_commands: need 4 commands, got {u!r}") from None
+        if not math.isfinite(u0 + u1 + u2 + u3):
+            raise ValueError(f"set_motor_commands: non-finite command {u!r}")
+        self._u = (u0, u1, u2, u3)
+        self._armed = bool(armed)
+        self._write_motor_ctrl()
+
+    def _write_motor_ctrl(self) -> None:
+        ctrl = self._ctrl
+        if not self._armed:
+            ctrl[0:4] = 0.0
+            return
+        a, idle, k = self._curve_a, self._idle, self._thrust_scale
+        ms = self._motor_scale_list
+        for i, ui in enumerate(self._u):
+            c = idle + (1.0 - idle) * (0.0 if ui < 0.0 else 1.0 if ui > 1.0 else ui)
+            ctrl[i] = ((1.0 - a) * c + a * c * c) * k * ms[i]
+
+    def set_servo_voltages(self, v: ArrayLike) -> None:
+        """Terminal voltages (V) per servo, servo-ID order; saturated at ±supply.
+
+        A non-finite voltage or a wrong count is the caller's bug and raises ``ValueError``.
+        """
+        vv = [float(x) for x in v]  # type: ignore[union-attr]
+        if len(vv) != self.n_servos or not math.isfinite(sum(vv)):
+            raise ValueError(f"set_servo_voltages: need {self.n_servos} finite voltages, got {v!r}")
+        s = self._supply_v
+        ctrl = self._ctrl
+        for i, x in enumerate(vv):
+            ctrl[4 + i] = -s if x < -s else s if x > s else x
+
+    # ------------------------------------------------------------------ faults / disturbances
+
+    def set_wind(
+        self,
+        wind_ned_m_s: ArrayLike,
+        gust_sigma_m_s: float | None = None,
+        gust_time_constant_s: float | None = None,
+    ) -> None:
+        w = np.asarray(wind_ned_m_s, dtype=float)
+        if w.shape != (3,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"set_wind: wind_ned_m_s must be 3 finite numbers, got {wind_ned_m_s!r}")
+        self._wind_ned[:] = w
+        self._gust.set_params(
+            self._gust.sigma_m_s if gust_sigma_m_s is None else gust_sigma_m_s,
+            self._gust.time_constant_s if gust_time_constant_s is None else gust_time_constant_s,
+        )
+
+    def fail_motor(self, i: int, thrust_scale: float = 0.0) -> None:
+        """Scale motor ``i``'s thrust (0 = dead, 1 = healthy); the rotor spins down with its lag."""
+        if not 0 <= i < 4:
+            raise ValueError(f"fail_motor: motor index must be 0..3, got {i}")
+        if not (math.isfinite(thrust_scale) and 0.0 <= thrust_scale <= 1.0):
+            raise ValueError(f"fail_motor: thrust_scale must be within 0..1, got {thrust_scale!r}")
+        self._motor_scale[i] = thrust_scale
+        self._motor_scale_list = self._motor_scale.tolist()
+        self._write_motor_ctrl()
+
+    def set_joint_load(self, servo_index: int, torque_nm: float) -> None:
+        """External torque (N·m, positive = along the joint's positive direction) on a servo output."""
+        if not 0 <= servo_index < self.n_servos:
+            raise ValueError(f"set_joint_load: servo_index must be 0..{self.n_servos - 1}, got {servo_index}")
+        if not math.isfinite(torque_nm):
+            raise ValueError(f"set_joint_load: non-finite torque {torque_nm!r}")
+        self._joint_load[servo_index] = torque_nm
+        self._loads_dirty = True
+
+    def set_point_mass(self, slot: int, mass_kg: float, position_frd_m: ArrayLike) -> None:
+        """Put ``mass_kg`` at ``position_frd_m`` on the frame (slot 0.. configured masses + spares)."""
+        if not 0 <= slot < len(self._mass_slots):
+            raise ValueError(f"set_point_mass: slot must be 0..{len(self._mass_slots) - 1}, got {slot}")
+        p = np.asarray(position_frd_m, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or not (math.isfinite(mass_kg) and mass_kg >= 0):
+            raise ValueError("set_point_mass: need mass_kg >= 0 and 3 finite coordinates")
+        b = self._mass_slots[slot]
+        self.model.body_mass[b] = mass_kg
+        self.model.body_pos[b] = p * _FLU
+        self._set_const()
+
+    def _set_const(self) -> None:
+        """Recompute the model's derived constants; mj_setConst works at qpos0 and leaves the
+        data there, so the state is saved and restored around it."""
+        d = self.data
+        saved = (d.qpos.copy(), d.qvel.copy(), d.act.copy(), float(d.time), d.qacc_warmstart.copy())
+        mujoco.mj_setConst(self.model, d)
+        d.qpos[:], d.qvel[:], d.act[:], d.time, d.qacc_warmstart[:] = saved
+        mujoco.mj_forward(self.model, d)
+
+    def attach_payload(self) -> None:
+        """Put the payload between the fingers, close them on it and weld it (a grasp done)."""
+        m, d = self.model, self.data
+        self._set_gripper_gap(self._payload_diameter_m)
+        mujoco.mj_kinematics(m, d)
+        wpos, wmat = d.xpos[self._b_wrist], d.xmat[self._b_wrist].reshape(3, 3)
+        a = self._payload_qpos
+        d.qpos[a:a + 3] = wpos + wmat @ self._grasp_center_local
+        d.qpos[a + 3:a + 7] = d.xquat[self._b_wrist]
+        d.qvel[self._payload_qvel:self._payload_qvel + 6] = 0.0
+        mujoco.mj_kinematics(m, d)
+        self._weld()
+
+    def release_payload(self) -> None:
+        self.data.eq_active[self._eq_grasp] = 0
+        self._attached = False
+
+    def _weld(self) -> None:
+        m, d = self.model, self.data
+        w, p = self._b_wrist, self._b_payload
+        rmat = d.xmat[w].reshape(3, 3)
+        e = self._eq_grasp
+        m.eq_data[e, 0:3] = 0.0
+        m.eq_data[e, 3:6] = rmat.T @ (d.xpos[p] - d.xpos[w])
+        qi = np.empty(4)
+        mujoco.mju_negQuat(qi, d.xquat[w])
+        qr = np.empty(4)
+        mujoco.mju_mulQuat(qr, qi, d.xquat[p])
+        m.eq_data[e, 6:10] = qr
+        d.eq_active[e] = 1
+        self._attached = True
+
+    def _update_grasp(self) -> None:
+        d = self.data
+        gap = float(d.qpos[self._jq_grip])
+        if self._attached:
+            if gap > self._payload_diameter_m + _GRASP_RELEASE_MARGIN_M:
+                self.release_payload()
+            return
+        if gap > self._payload_diameter_m + _GRASP_CLOSE_MARGIN_M:
+            return
+        wmat = d.xmat[self._b_wrist].reshape(3, 3)
+        center = d.xpos[self._b_wrist] + wmat @ self._grasp_center_local
+        rel = wmat.T @ (d.xpos[self._b_payload] - center)
+        # between the fingers: across the gap, within the finger width and length
+        if abs(rel[1]) < 0.5 * self._payload_diameter_m and abs(rel[0]) < 0.6 * self._payload_diameter_m \
+                and abs(rel[2]) < self._grasp_reach_m:
+            self._weld()
+
+    def _apply_external(self) -> None:
+        """Wind force and rotor gyroscopic torque on the vehicle body, joint loads on the servos."""
+        kdv = self._kdv
+        wn, gn = self._wind_ned, self._gust_ned
+        f = self._xfrc_vehicle
+        # world NED -> MuJoCo ENU (sitl.physics.frames): (n, e, d) -> (e, n, -d)
+        f[0:3] = (kdv * (wn[1] + gn[1]), kdv * (wn[0] + gn[0]), -kdv * (wn[2] + gn[2]))
+        if self._jr > 0.0:
+            a0, a1, a2, a3 = self._act.tolist()[0:4]
+            sq = math.sqrt
+            s0, s1, s2, s3 = self._spins_list
+            hz = self._jr_k * (s0 * sq(a0 if a0 > 0.0 else 0.0) + s1 * sq(a1 if a1 > 0.0 else 0.0)
+                               + s2 * sq(a2 if a2 > 0.0 else 0.0) + s3 * sq(a3 if a3 > 0.0 else 0.0))
+            _, _, _, wx, wy, _ = self._qvel[0:6].tolist()
+            # −ω × (0, 0, hz) in FLU, then to world with the body's rotation matrix
+            tx, ty = -wy * hz, wx * hz
+            r = self._xmat_vehicle.tolist()
+            f[3:6] = (r[0] * tx + r[1] * ty, r[3] * tx + r[4] * ty, r[6] * tx + r[7] * ty)
+        if self._loads_dirty:
+            self.data.qfrc_applied[self._joint_dof_for_servo] = self._joint_load
+            self._loads_dirty = False
+
+    # ------------------------------------------------------------------ stepping
+
+    def advance(self, n_steps: int = 1) -> None:
+        """Run ``n_steps`` physics steps with the inputs held (native ``mj_step`` loop)."""
+        if n_steps <= 0:
+            return
+        self._gust_ned = self._gust.update(n_steps * self.timestep_s)
+        self._apply_external()
+        mujoco.mj_step(self.model, self.data, nstep=n_steps)
+        self._update_grasp()
+
+    # ------------------------------------------------------------------ outputs
+
+    @property
+    def wind_ned_m_s(self) -> np.ndarray:
+        """The air velocity now (steady + gust), NED."""
+        return self._wind_ned + self._gust_ned
+
+    def servo_positions_rad(self) -> np.ndarray:
+        """Output shaft angles, servo-ID order (joint angles, then the gripper servo's angle)."""
+        q = self.data.qpos[self._jq]
+        q[-1] = self._grip.servo_rad(q[-1])
+        return q
+
+    def servo_velocities_rad_s(self) -> np.ndarray:
+        v = self.data.qvel[self._jv]
+        v[-1] = v[-1] / self._grip.gap_per_rad_m
+        return v
+
+    def servo_torques_nm(self) -> np.ndarray:
+        """Torque each servo's motor applies at its output (actuator force), servo-ID order."""
+        return self.data.actuator_force[self._servo_act].copy()
+
+    def rotor_thrust_n(self) -> np.ndarray:
+        """Thrust of each rotor now (N), PX4 order."""
+        return self._tmax * np.maximum(self.data.act[0:4], 0.0)
+
+    def on_ground(self) -> bool:
+        """A landing-gear foot bears load (its touch sensor, from the last step)."""
+        a = self._touch_adr
+        return bool(self.data.sensordata[a:a + 4].any())
+
+    def truth(self) -> TruthState:
+        """Ground truth now (NED/FRD; see the module docstring for the timing of each field)."""
+        qp, qv = self._qpos, self._qvel
+        sd = self._sensordata
+        px, py, pz, qw, qx, qy, qz = qp[0:7].tolist()
+        vx, vy, vz, wx, wy, wz = qv[0:6].tolist()
+        ax, ay, az = sd[self._accel_adr:self._accel_adr + 3].tolist()
+        dwx, dwy, dwz = self._qacc[3:6].tolist()
+        # attitude FLU->ENU to FRD->NED, the closed form of sitl.physics.frames.quat_enu_flu_to_ned_frd
+        c0, c1, c2, c3 = -(qw + qz), -(qx + qy), qy - qx, qz - qw
+        n = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3)
+        if c0 < 0.0:
+            n = -n
+        tm, kw = self._tmax, self._wmax * math.sqrt(self._inv_tmax_scaled)
+        th = [tm * x if x > 0.0 else 0.0 for x in self._act[0:4].tolist()]
+        a = self._payload_qpos
+        ppx, ppy, ppz = qp[a:a + 3].tolist()
+        t0 = self._touch_adr
+        return TruthState(
+            float(self.data.time),
+            np.array((py, px, -pz)),
+            np.array((vy, vx, -vz)),
+            np.array((c0 / n, c1 / n, c2 / n, c3 / n)),
+            np.array((wx, -wy, -wz)),
+            np.array((dwx, -dwy, -dwz)),
+            np.array((ax, -ay, -az)),
+            qp[self._jq_arm].copy(),
+            qv[self._jv_arm].copy(),
+            float(qp[self._jq_grip]),
+            np.array([kw * math.sqrt(x) for x in th]),
+            np.array(th),
+            bool(sd[t0:t0 + 4].any()),
+            self._attached,
+            np.array((ppy, ppx, -ppz)),
+        )
+
+    def total_mass_kg(self) -> float:
+        """Mass the rotors carry now: every body of the vehicle tree plus an attached payload."""
+        m = self.model
+        total = float(m.body_subtreemass[self._b_vehicle])
+        if self._attached:
+            total += float(m.body_mass[self._b_payload])
+        return total
+
