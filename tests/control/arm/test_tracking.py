@@ -4,8 +4,12 @@ Seed 002 (7-DOF mobile manipulator, links of 3-5 kg) ranks NTSMC < CTC < PID in 
 our arm the ranking of the baselines flips: the links are light (≈0.1 kg) and the reflected
 rotor inertia dominates M, so the scaled disturbance (0.05 N·m) is a large *acceleration*
 (≈10 rad/s²) that CTC's K2 = 6.32 s⁻² turns into a large error, while seed 002's PID gains
-(KP = 6.5 N·m/rad) are very stiff for this arm. We assert only what holds — NTSMC is best and
-the barrier law is second; the numbers are printed for the report.
+(KP = 6.5 N·m/rad) are very stiff for this arm. The reconstructed barrier super-twisting law
+(seed 004) beats NTSMC by an order of magnitude: its super-twisting integral absorbs the smooth
+disturbance, NTSMC's boundary layer leaves a residual. With an unmodelled payload NTSMC's
+published ζ = 15 rad/s² (≈0.1 N·m through this arm's inertia) is far below the payload's gravity
+torque (≈0.5 N·m): it loses the trajectory, and needs ζ ≈ 100. We assert what holds; the numbers
+are printed for the report.
 """
 
 import numpy as np
@@ -33,8 +37,9 @@ def test_nominal_plant_with_seed002_disturbance():
     runs = _runs(ARM)
     _report("nominal plant, disturbance 0.05·[cos, sin, cos](t) N·m", runs)
     rms = {k: r.rms.mean() for k, r in runs.items()}
-    assert rms["ntsmc"] < rms["abstgsmc"] < min(rms["pid"], rms["ctc"], rms["smc"])
+    assert rms["abstgsmc"] < rms["ntsmc"] < rms["pid"] < rms["ctc"]
     assert rms["ntsmc"] < 0.005  # below seed 000's 0.01 rad accuracy band
+    assert rms["abstgsmc"] < 0.1 * rms["ntsmc"]
     assert np.abs(runs["ctc"].error).max() > 0.1  # CTC is not robust (seed 003 eq. 15)
     # Classical SMC with the whole supply as gain tracks but chatters (seed 003 Fig. 6).
     assert runs["smc"].iadu.mean() > 100 * runs["ntsmc"].iadu.mean()
@@ -47,6 +52,11 @@ def test_plant_heavier_than_the_model_with_payload():
     runs = _runs(plant)
     _report("plant +40 % and 0.15 kg payload, model nominal", runs)
     rms = {k: r.rms.mean() for k, r in runs.items()}
-    assert rms["ntsmc"] < min(rms["ctc"], rms["pid"])
-    assert rms["abstgsmc"] < min(rms["ctc"], rms["pid"])
-    assert rms["ntsmc"] < 0.01
+    assert rms["abstgsmc"] < min(rms["ntsmc"], rms["ctc"], rms["pid"], rms["smc"])
+    assert rms["abstgsmc"] < 0.001
+    assert rms["pid"] < 0.05 and rms["smc"] < 0.05  # model-free laws do not care about the model
+    # NTSMC with the published ζ: the unknown payload torque exceeds its switching authority.
+    assert rms["ntsmc"] > 0.1
+    stiff = simulate(make_arm_law("ntsmc", ARM, {"zeta": 100.0}), plant, TRAJ)
+    print(f"  ntsmc ζ=100 RMS {np.array2string(stiff.rms, precision=5)} rad")
+    assert stiff.rms.mean() < 0.005

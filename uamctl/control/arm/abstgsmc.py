@@ -41,7 +41,13 @@ import numpy as np
 from uamctl.config.schema import ConfigError, param
 from uamctl.control.arm.common import check_dt, errors, sig
 from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
-from uamctl.control.arm.types import FloatArray, JointCommand, JointLawStatus, JointReference, JointState
+from uamctl.control.arm.types import (
+    FloatArray,
+    JointCommand,
+    JointLawStatus,
+    JointReference,
+    JointState,
+)
 from uamctl.model.arm_plant import ServoArm
 
 
