@@ -1,0 +1,116 @@
+"""``uamctl demo``: start the built-in SITL, fly seed 000's square with GFTSMC + IOHTC over the
+real MAVLink link (UDP, PX4 SITL's ports), print the metrics, write logs and a plot.
+
+The SITL runs as a subprocess (``uamctl sitl`` with PX4 SITL's defaults: it sends to
+127.0.0.1:14540, where ``udpin://`` listens), so the companion sees exactly what it would see
+from PX4 SITL. Exit 0 only if the flight succeeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+RMS_BOUND_M = 0.1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="fly seed 000's square on the built-in SITL and report the metrics")
+    p.add_argument("--out", metavar="DIR", default="demo-out", help="where the logs and the plot go (default: demo-out)")
+    p.add_argument("--port", type=int, default=14540, help="API link UDP port (PX4 SITL: 14540)")
+    p.add_argument("--json", action="store_true", help="machine-readable result on stdout")
+    p.set_defaults(func=run)
+
+
+def _start_sitl(port: int, log_path: Path) -> subprocess.Popen:
+    from uamctl.cli.main import COMMANDS
+
+    if "uamctl.cli.sitl" not in COMMANDS or importlib.util.find_spec("uamctl.cli.sitl") is None:
+        raise RuntimeError("the built-in SITL (`uamctl sitl`) is not part of this installation; "
+                           "install uamctl with its [sim] extra")
+    cmd = [sys.executable, "-m", "uamctl", "sitl"]
+    if port != 14540:
+        cmd += ["--api-port", str(port)]
+    log = log_path.open("wb")
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from uamctl.app_config import load_flight_config
+    from uamctl.flight import missions
+    from uamctl.flight.report import BufferedSink, make_controller, metrics_table, plot, result_dict
+    from uamctl.flight.runner import fly, run_loop
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = load_flight_config(None)
+    config = replace(config, control=replace(config.control, mode="laws", position_law="gftsmc", attitude_law="iohtc"),
+                     link=replace(config.link, connect=f"udpin://127.0.0.1:{args.port}"))
+
+    def say(msg: str) -> None:
+        if not args.json:
+            print(msg, file=sys.stderr, flush=True)
+
+    t0 = time.monotonic()
+    try:
+        sitl = _start_sitl(args.port, out / "sitl.log")
+    except RuntimeError as exc:
+        print(f"uamctl demo: {exc}", file=sys.stderr)
+        return 1
+    say(f"uamctl demo: SITL started (pid {sitl.pid}); flying the 2 m square at 2 m with GFTSMC + IOHTC")
+    mission = missions.square(config.control.takeoff_altitude_m, 2.0, edge_s=config.control.square_edge_s)
+    sink = BufferedSink()
+
+    async def flight():  # noqa: ANN202
+        cores = []
+
+        async def watch_sitl() -> None:
+            while sitl.poll() is None:
+                await asyncio.sleep(0.5)
+            say(f"uamctl demo: the SITL exited (code {sitl.returncode}); see {out / 'sitl.log'}")
+            for core in cores:
+                core.request_stop()
+                core.manager.failure = core.manager.failure or "the SITL process exited"
+                core.manager.config = replace(core.manager.config, connect_timeout_s=1.0)
+
+        watcher = asyncio.create_task(watch_sitl())
+        try:
+            return await fly(config, mission, make_controller(config), say=say, sink=sink, on_core=cores.append)
+        finally:
+            watcher.cancel()
+
+    try:
+        result = run_loop(flight())
+    finally:
+        if sitl.poll() is None:
+            os.killpg(sitl.pid, signal.SIGINT)
+            try:
+                sitl.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(sitl.pid, signal.SIGKILL)
+                sitl.wait()
+    paths = sink.write(out)
+    png = plot(sink, out / "square.png", "seed 000 square: GFTSMC + IOHTC on the SITL")
+    summary = result_dict(result)
+    summary["rms_bound_m"] = RMS_BOUND_M
+    summary["within_bound"] = bool(result.tracking.rms_norm_m < RMS_BOUND_M)
+    summary["wall_time_s"] = time.monotonic() - t0
+    (out / "result.json").write_text(json.dumps(summary, indent=1))
+    ok = result.success
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(metrics_table(result))
+        print(f"logs: {', '.join(str(p) for p in paths)}" + (f", plot: {png}" if png else ""))
+        print("demo: flight succeeded" if ok else f"demo: flight FAILED: {result.failure}")
+    return 0 if ok else 1

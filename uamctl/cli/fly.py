@@ -1,0 +1,63 @@
+"""``uamctl fly``: fly a mission on a PX4 vehicle (or the SITL) over MAVLink, OFFBOARD mode."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fly", help="fly a mission in OFFBOARD mode (take off, mission, land, disarm)")
+    p.add_argument("--connect", metavar="URI", help="serial:///dev/ttyAMA0:921600 | udpin://0.0.0.0:14540 | udpout://HOST:PORT")
+    p.add_argument("--mission", required=True, metavar="NAME|FILE", help="hover, square, spiral, pick-and-place, or a waypoint .csv")
+    p.add_argument("--config", metavar="FILE", help="flight config TOML (default: the built-in one)")
+    p.add_argument("--servo-port", metavar="PATH", help="Dynamixel bus of the arm")
+    p.add_argument("--log-dir", metavar="DIR", help="write the flight's records here")
+    p.add_argument("--json", action="store_true", help="machine-readable result on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from uamctl.app_config import load_flight_config
+    from uamctl.flight.report import (
+        BufferedSink,
+        make_controller,
+        make_mission,
+        metrics_table,
+        plot,
+        result_dict,
+    )
+    from uamctl.flight.runner import fly, run_loop
+    from uamctl.link.uri import parse_uri
+
+    config = load_flight_config(args.config)
+    if args.connect:
+        parse_uri(args.connect)
+        config = replace(config, link=replace(config.link, connect=args.connect))
+    if args.servo_port:
+        print("uamctl fly: the arm runtime is not part of this build yet; flying without the arm", file=sys.stderr)
+    mission = make_mission(args.mission, config)
+    controller = make_controller(config)
+    sink = BufferedSink()
+
+    def say(msg: str) -> None:
+        if not args.json:
+            print(msg, file=sys.stderr, flush=True)
+
+    say(f"uamctl fly: {mission.name} over {config.link.connect}, {config.control.mode} "
+        f"({config.control.position_law}+{config.control.attitude_law}) at {config.control.rate_hz:.0f} Hz")
+    result = run_loop(fly(config, mission, controller, say=say, sink=sink))
+    if args.log_dir:
+        out = Path(args.log_dir)
+        sink.write(out)
+        plot(sink, out / "tracking.png", f"{mission.name}: {config.control.position_law}+{config.control.attitude_law}")
+        (out / "result.json").write_text(json.dumps(result_dict(result), indent=1))
+    if args.json:
+        print(json.dumps(result_dict(result)))
+    else:
+        print(metrics_table(result))
+        print("flight succeeded" if result.success else f"flight FAILED: {result.failure}")
+    return 0 if result.success else 1

@@ -1,0 +1,114 @@
+"""The asyncio glue around :class:`FlightCore`: link transport, fixed-rate loop, signals.
+
+This is the only flight code that reads a clock (``loop.time()``, monotonic) or touches a
+socket. Ctrl-C / SIGTERM ask the flight manager to stop (hold → land → disarm once landed); a
+second one during landing is ignored on purpose: the vehicle must not be left armed and
+uncommanded. If this process is killed outright, PX4's offboard-loss failsafe takes over after
+COM_OF_LOSS_T (firmware_params sets the action).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import selectors
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from uamctl.app_config import FlightConfig
+from uamctl.flight.core import Controller, FlightCore, Mission, RecordSink
+from uamctl.flight.loop import FixedRateLoop, LoopTiming
+from uamctl.flight.metrics import TrackingMetrics, tracking_metrics
+from uamctl.link.transport import open_link
+from uamctl.mavlink.codec import SigningConfig, load_signing_key
+
+
+def event_loop_factory() -> asyncio.AbstractEventLoop:
+    """An event loop whose timers wake with microsecond resolution.
+
+    asyncio's default selector on Linux is epoll, whose timeout is rounded *up* to whole
+    milliseconds: a 4 ms control period would start 0-1 ms late every tick. ``select()`` takes
+    a microsecond timeout; with a handful of file descriptors its cost is the same.
+    """
+    return asyncio.SelectorEventLoop(selectors.SelectSelector())
+
+
+def run_loop(coro):  # noqa: ANN001, ANN201
+    """``asyncio.run`` with :func:`event_loop_factory` (the CLI's one entry into asyncio)."""
+    with asyncio.Runner(loop_factory=event_loop_factory) as runner:
+        return runner.run(coro)
+
+
+@dataclass(frozen=True, slots=True)
+class FlightResult:
+    success: bool
+    final_state: str
+    failure: str
+    transitions: tuple[str, ...]
+    timing: LoopTiming
+    tracking: TrackingMetrics
+    link: dict[str, float]
+    duration_s: float
+
+
+def signing_from(config: FlightConfig) -> SigningConfig | None:
+    if not config.link.signing_key_file:
+        return None
+    return SigningConfig(load_signing_key(config.link.signing_key_file), link_id=config.link.signing_link_id)
+
+
+async def fly(config: FlightConfig, mission: Mission, controller: Controller | None, *,
+              say: Callable[[str], None] | None = None, sink: RecordSink | None = None,
+              handle_signals: bool = True, settle_s: float = 3.0,
+              on_core: Callable[[FlightCore], None] | None = None) -> FlightResult:
+    loop = asyncio.get_running_loop()
+    t_start = loop.time()
+    core = FlightCore(config, mission, controller, loop.time(), signing=signing_from(config), sink=sink,
+                      say=say, unix_time_s=time.time())
+    if on_core is not None:
+        on_core(core)
+    done = asyncio.Event()
+    transport = await open_link(core.client, config.link.connect, lambda evs: core.on_events(evs, loop.time()))
+
+    def tick(now_s: float, _k: int) -> None:
+        core.tick(now_s)
+        transport.service()
+        if core.manager.terminal:
+            done.set()
+
+    cl = FixedRateLoop(config.control.rate_hz, tick, loop)
+    installed = []
+    if handle_signals:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.add_signal_handler(sig, core.request_stop)
+                installed.append(sig)
+            except (NotImplementedError, RuntimeError):
+                pass
+    cl.start()
+    try:
+        await done.wait()
+    finally:
+        cl.stop()
+        for sig in installed:
+            loop.remove_signal_handler(sig)
+        transport.close()
+    tr = core.tracking
+    metrics = tracking_metrics(tr.t[:tr.n], tr.ref[:tr.n], tr.est[:tr.n], settle_s)
+    st = core.client.codec.stats
+    link = {
+        "bytes_in": float(st.bytes_in), "messages_in": float(st.messages_in), "bad_frames": float(st.bad_frames),
+        "messages_out": float(st.messages_out), "setpoints_sent": float(core.client.setpoints_sent),
+        "setpoint_errors": float(core.setpoint_errors), "timesync_offset_s": core.client.timesync.offset_s,
+        "timesync_rtt_s": core.client.timesync.rtt_s,
+        "stream_late_events": float(sum(s.late_events for s in core.client.streams.streams.values())),
+        "loop_errors": float(cl.errors),
+    }
+    for s in core.client.streams.streams.values():
+        link[f"rate_hz.{s.name}"] = s.count / max(loop.time() - t_start, 1e-9) if s.count else 0.0
+    m = core.manager
+    return FlightResult(m.success, m.state.value, m.failure or (cl.last_error if cl.errors else ""),
+                        tuple(core.events_seen), cl.timing(), metrics, link,
+                        loop.time() - t_start if math.isfinite(t_start) else 0.0)
