@@ -16,6 +16,8 @@ from uamctl.config.schema import ConfigError
 
 # (module, one-line summary). Order = order in --help.
 COMMANDS: tuple[str, ...] = (
+    "uamctl.cli.fly",
+    "uamctl.cli.demo",
     "uamctl.cli.vehicle",
     "uamctl.cli.study",
     "uamctl.cli.params",
