@@ -7,8 +7,9 @@
   servos' firmware runs on the measured joint state and returns terminal volts, which the plant
   applies natively (``Plant.set_servo_voltages``).
 * ``handle_bytes(data, now_s) -> list[TimedReply]`` — bytes from the master; the replies with the
-  time each one has fully left the servo: its Return Delay Time after the previous packet on the
-  bus, plus its own transmission time at the bus baud (10 bits per byte). Broadcast rules: only
+  time each one has fully left the servo: the instruction's own airtime (a PTY delivers it at
+  once), then per reply its Return Delay Time after the previous packet on the bus plus its
+  transmission time at the bus baud (10 bits per byte, 8N1). Broadcast rules: only
   PING, SYNC READ, BULK READ (and the Fast variants) answer a broadcast; a broadcast PING is
   answered in ascending ID order; SYNC/BULK READ in the order the IDs are listed.
 
@@ -169,7 +170,8 @@ class ServoBus:
         """Feed master bytes; the servos' replies with their completion times."""
         self.advance_bench(now_s)
         replies: list[TimedReply] = []
-        t = now_s
+        # A PTY delivers a write at once; on a wire the instruction itself takes its airtime.
+        t = now_s + self._airtime_s(len(data))
         for ev in self.parser.feed(data, now_s):
             if isinstance(ev, BadFrame):
                 if ev.reason == "stuffing":

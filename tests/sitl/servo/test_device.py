@@ -120,13 +120,13 @@ def test_status_return_level_and_broadcast_rules():
 def test_reply_timing_follows_return_delay_and_baud():
     b = bus()  # default Return Delay Time 250 = 500 us, 1 Mbps
     (r,) = b.handle_bytes(p.ping(1), 10.0)
-    assert r.at_s == pytest.approx(10.0 + 500e-6 + 14 * 10 / 1e6)
+    assert r.at_s == pytest.approx(10.0 + 10e-5 + 500e-6 + 14e-5)  # 10 B in, delay, 14 B out
     replies = b.handle_bytes(p.sync_read(132, 4, [3, 1]), 20.0)
     assert [e.dxl_id for r in replies for e in p.PacketParser().feed(r.data)] == [3, 1]
-    assert replies[1].at_s == pytest.approx(20.0 + 2 * (500e-6 + 15e-5))
+    assert replies[1].at_s == pytest.approx(20.0 + 16e-5 + 2 * (500e-6 + 15e-5))
     b0 = bus(return_delay_tick=0)
     (r,) = b0.handle_bytes(p.ping(1), 0.0)
-    assert r.at_s == pytest.approx(14e-5)
+    assert r.at_s == pytest.approx(24e-5)
 
 
 def test_sync_write_bulk_read_and_fast_sync_read():
