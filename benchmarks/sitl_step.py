@@ -1,0 +1,38 @@
+"""Cost of one physics + PX4-emulation step (µs), against a bare ``mj_step`` in the same run.
+
+``sitl_step`` flies the same hover with the arm moving as ``sitl_realtime.py`` for 10 s of SITL
+time and divides wall time by physics steps (the PX4 update, sensors and servo firmware run every
+4 physics steps, so this is their cost amortised over 1 kHz physics). ``bare_mj_step`` is
+``mujoco.mj_step`` of the same model in a native loop. JSON lines on stdout.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from sitl_realtime import bare_mj_step, fly_hover  # noqa: E402
+
+SIM_S = 10.0
+
+
+def emit(case: str, metric: str, value: float, unit: str) -> None:
+    print(json.dumps({"case": case, "metric": metric, "value": round(value, 3), "unit": unit}), flush=True)
+
+
+def main() -> int:
+    n = int(SIM_S / 0.001)
+    base_us = bare_mj_step(n) / n * 1e6
+    emit("bare_mj_step", "time_per_step", base_us, "us")
+    for case, mav in (("sitl_step_headless", False), ("sitl_step_with_mavlink", True)):
+        wall, _ = fly_hover(SIM_S, mav)
+        us = wall / n * 1e6
+        emit(case, "time_per_step", us, "us")
+        emit(case, "slowdown_vs_bare_mj_step", us / base_us, "x")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
