@@ -123,8 +123,23 @@ def codec() -> None:
     emit("codec", "crc_speedup_vs_sdk", sdk_crc / ours_crc, "x")
 
 
+def emulator_step() -> None:
+    """Cost of the emulated firmware per physics step (what the SITL pays at 1 kHz)."""
+    import numpy as np
+
+    bus = ServoBus(load_vehicle())
+    bus.handle_bytes(p.sync_write(64, 1, {i: b"\x01" for i in IDS}), 0.0)
+    q, qd = np.array([0.0, 1.45, -2.4, 0.6]), np.zeros(4)
+    n = 20000
+    t0 = time.perf_counter()
+    for k in range(n):
+        bus.voltages(q, qd, k * 0.001)
+    emit("emulator", "voltages_4_servos_us", (time.perf_counter() - t0) / n * 1e6, "us")
+
+
 def main() -> None:
     codec()
+    emulator_step()
     a, cpu_a = asyncio.run(ours())
     f, cpu_f = asyncio.run(ours(fast=True))
     b, cpu_b = sdk()

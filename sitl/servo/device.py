@@ -106,16 +106,30 @@ class EmulatedServo:
         self.table = table
         self.motor = motor
         self.config = config or ServoEmulatorConfig()
-        self.supply_v = motor.supply_v if supply_v is None else supply_v
+        self._supply_v = motor.supply_v if supply_v is None else supply_v
         self.mem = bytearray(table.size)
         self._eeprom_overrides = dict(eeprom or {})
         self._eeprom_overrides["ID"] = dxl_id
         self.temperature_c = self.config.ambient_c
+        self._ke_n = motor.ke_v_s_rad * motor.gear_ratio
+        self._volt_per_pwm = self._supply_v / motor.pwm_limit_tick
+        self._overload_torque_a = (self.config.overload_torque_fraction * motor.stall_torque_nm
+                                   / (motor.kt_nm_a * motor.gear_ratio))
         self.joint_pos_rad = 0.0
         self.joint_vel_rad_s = 0.0
         self._factory_eeprom()
         self._eeprom_overrides = {}  # construction-time settings; FACTORY_RESET restores ROBOTIS values
         self._boot(now_s=None)
+
+    @property
+    def supply_v(self) -> float:
+        """Bus supply at this servo (fault injection may lower it: brown-out, long cable)."""
+        return self._supply_v
+
+    @supply_v.setter
+    def supply_v(self, volts: float) -> None:
+        self._supply_v = float(volts)
+        self._volt_per_pwm = self._supply_v / self.motor.pwm_limit_tick
 
     def place(self, joint_pos_rad: float) -> None:
         """Power the servo up with its joint at ``joint_pos_rad`` (before the first step)."""
@@ -219,6 +233,8 @@ class EmulatedServo:
         self._shutdown_mask = g("Shutdown")
         self._watchdog_ticks = g("Bus Watchdog")
         self._moving_threshold = g("Moving Threshold")
+        self._min_voltage_tick = g("Min Voltage Limit")
+        self._max_voltage_tick = g("Max Voltage Limit")
 
     # ------------------------------------------------------------------ angle <-> ticks
     def _present_pos_ticks(self) -> float:
@@ -250,19 +266,19 @@ class EmulatedServo:
             dt = 0.0
         self._last_step_s = now_s
         self._check_watchdog(now_s)
-        m = self.motor
-        qd_motor = joint_vel_rad_s * (-1.0 if self._reverse else 1.0)
-        if self.torque_enabled:
+        qd_motor = -joint_vel_rad_s if self._reverse else joint_vel_rad_s
+        emf = self._ke_n * qd_motor
+        if self.mem[64] == 1:
             pwm = self._control(dt)
-            v_motor = pwm * self.supply_v / m.pwm_limit_tick  # 885 = 100 % duty
+            v_motor = pwm * self._volt_per_pwm  # 885 = 100 % duty
             self._pwm_out = pwm
         else:
             self._pwm_out = 0.0
             self._integral = 0.0
             self._traj_pos = self._present_pos_ticks()
             self._traj_vel = 0.0
-            v_motor = m.ke_v_s_rad * m.gear_ratio * qd_motor  # open H-bridge: back-EMF only
-        i = (v_motor - m.ke_v_s_rad * m.gear_ratio * qd_motor) / m.resistance_ohm
+            v_motor = emf  # open H-bridge: the terminals show the back-EMF, no current
+        i = (v_motor - emf) / self.motor.resistance_ohm
         self.current_a = i
         self._thermal(i, dt)
         self._overload(i, dt)
@@ -331,9 +347,7 @@ class EmulatedServo:
             self._hardware_fault(ct.HW_OVERHEATING)
 
     def _overload(self, i: float, dt: float) -> None:
-        m = self.motor
-        torque = abs(m.kt_nm_a * m.gear_ratio * i)
-        if torque >= self.config.overload_torque_fraction * m.stall_torque_nm:
+        if abs(i) >= self._overload_torque_a:  # |Kt n i| >= fraction x stall torque
             self._overload_s += dt
             if self._overload_s >= self.config.overload_time_s:
                 self._hardware_fault(ct.HW_OVERLOAD)
@@ -342,7 +356,7 @@ class EmulatedServo:
 
     def _voltage_check(self) -> None:
         v_tick = round(self.supply_v / ct.VOLTAGE_V_PER_TICK)
-        if not self.get("Min Voltage Limit") <= v_tick <= self.get("Max Voltage Limit"):
+        if not self._min_voltage_tick <= v_tick <= self._max_voltage_tick:
             self._hardware_fault(ct.HW_INPUT_VOLTAGE)
 
     def _hardware_fault(self, bit: int) -> None:
@@ -358,7 +372,7 @@ class EmulatedServo:
                 self._hardware_fault(bit)
 
     def _check_watchdog(self, now_s: float) -> None:
-        if self._watchdog_error or self._watchdog_ticks <= 0 or not self.torque_enabled:
+        if self._watchdog_ticks <= 0 or self._watchdog_error or self.mem[64] != 1:
             return
         if self._last_instruction_s is None:
             return
