@@ -1,0 +1,75 @@
+"""Seed 003's gain validation (eq. 33, Table 3) on our arm and an LSPB trajectory."""
+
+import math
+
+import numpy as np
+import pytest
+from arm_sim import pick_trajectory, simulate
+
+from uamctl.control.arm.gain_validation import validate_smc_gains
+from uamctl.control.arm.smc import Smc, SmcGains
+from uamctl.model.arm_plant import ServoArm
+from uamctl.model.vehicle import GRAVITY_M_S2, load_vehicle
+from uamctl.references.lspb import Lspb
+
+V = load_vehicle()
+ARM = ServoArm.from_vehicle(V)
+T = np.arange(0.0, 4.0 + 1e-9, 0.005)
+
+
+def _validate(arm, traj, c=10.0, L=0.0):
+    q, qd, qdd = traj.sample(T)
+    return validate_smc_gains(arm, T, q, qd, qdd, c_per_s=c, disturbance_bound_nm=L)
+
+
+def test_table3_structure_on_our_arm():
+    res = _validate(ARM, pick_trajectory(), L=0.05)
+    print("\n" + res.table())
+    assert [j.joint for j in res.joints] == [1, 2, 3]
+    assert res.passed
+    # As in seed 003, the shoulder (joint 2) needs the most: it carries the whole arm.
+    assert res.joints[1].v0_v == max(j.v0_v for j in res.joints)
+    for j in res.joints:
+        assert j.vm_v == V.servo.supply_v
+        assert j.v0_v == pytest.approx(j.tau0_nm / ARM.torque_per_volt_nm_v)
+
+
+def test_static_hold_is_the_gravity_torque_by_hand():
+    """Holding the arm horizontal: τ0 of joint 2 is the static moment of everything outboard."""
+    hold = Lspb([0.0, math.pi / 2, 0.0], [0.0, math.pi / 2, 0.0], 4.0)
+    res = _validate(ARM, hold)
+    moment = 0.090 * 0.10 + 0.085 * (0.14 + 0.09) + 0.035 * (0.14 + 0.12 + 0.03)
+    assert res.joints[1].tau0_nm == pytest.approx(GRAVITY_M_S2 * moment, rel=1e-12)
+    assert res.joints[0].tau0_nm == pytest.approx(0.0, abs=1e-12)
+
+
+def test_too_fast_with_a_heavy_payload_fails_on_the_shoulder():
+    fast = Lspb([0.0, 0.0, 0.0], [math.pi / 2, math.pi / 2, -math.pi / 2], 0.6)
+    res = _validate(ARM.with_payload(0.4), fast, L=0.05)
+    print("\n" + res.table())
+    assert not res.passed
+    assert not res.joints[1].ok
+    assert "FAIL" in res.table()
+
+
+def test_the_bound_predicts_what_the_smc_does():
+    """τ0 just above the validated minimum keeps the surface; well below it, the arm is lost."""
+    traj = pick_trajectory()
+    res = _validate(ARM, traj, L=0.05)
+    tau0 = np.array([j.tau0_nm for j in res.joints])
+    ok = simulate(Smc(ARM, SmcGains(gain_nm=tuple(1.2 * tau0))), ARM, traj, 4.5)
+    weak = simulate(Smc(ARM, SmcGains(gain_nm=tuple(0.4 * tau0))), ARM, traj, 4.5)
+    print(f"\nSMC with 1.2·τ0: max|e| {np.abs(ok.error).max(axis=0)}; with 0.4·τ0: {np.abs(weak.error).max(axis=0)}")
+    # Sampled at 5 ms the sign law chatters around s = 0 (|e| of a few 0.01 rad), it does not drift.
+    assert np.abs(ok.error).max() < 0.03
+    assert np.abs(ok.error[-100:]).max() < 0.03
+    assert np.abs(weak.error[:, 1]).max() > 5 * np.abs(ok.error[:, 1]).max()
+
+
+def test_input_validation():
+    with pytest.raises(ValueError, match="trajectory arrays"):
+        validate_smc_gains(ARM, T, np.zeros((T.size, 2)), np.zeros((T.size, 2)), np.zeros((T.size, 2)))
+    bad = np.zeros((T.size, 3))
+    bad[3, 1] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        validate_smc_gains(ARM, T, bad, np.zeros_like(bad), np.zeros_like(bad))
