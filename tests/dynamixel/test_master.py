@@ -155,3 +155,30 @@ def test_decode_state_units():
     assert s.velocity_rad_s == pytest.approx(100 * 0.229 * 2 * math.pi / 60)
     assert s.load_pct == pytest.approx(-50.0) and s.pwm_pct == pytest.approx(-100.0)
     assert s.input_voltage_v == pytest.approx(12.0) and s.temperature_c == 40.0 and s.alert
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.one_of(st.binary(max_size=40), st.sampled_from([
+    p.build_status(1, 0, bytes(23)), p.build_status(2, 0x80, bytes(23)), p.build_status(1, 0, b"\x01"),
+    p.build_fast_status([(1, 0, bytes(23))]), p.build_status(1, 0x07)])), max_size=8))
+def test_master_never_raises_on_wire_bytes(chunks):
+    master = m.BusMaster()
+    master.read_state([1, 2], 0.0)
+    master.ping(1, 0.0)
+    master.read(1, 132, 4, 0.0)
+    t = 0.0
+    for c in chunks:
+        t += 0.001
+        master.receive_data(c, t)
+        master.handle_timer(t)
+    master.handle_timer(10.0)
+    master.handle_timer(20.0)
+    master.handle_timer(30.0)
+    events = master.events()
+    assert not master.busy
+    # Whatever the wire did, each transaction completed exactly once, in order.
+    assert [type(e) for e in events] == [m.StateResult, m.PingResult, m.ReadResult]

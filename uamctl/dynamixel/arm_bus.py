@@ -20,7 +20,7 @@ temperature margin, servos missing for several cycles) — pure, time passed in.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -146,7 +146,7 @@ class ArmSupervisor:
 class BusClient(Protocol):
     """What :class:`ArmBus` needs (``SerialBusTransport`` provides it)."""
 
-    clock: object
+    clock: Callable[[], float]
 
     async def ping(self, dxl_id: int) -> m.PingResult: ...
     async def read(self, dxl_id: int, address: int, length: int) -> m.ReadResult: ...
@@ -208,7 +208,7 @@ class ArmBus:
     async def read_state(self) -> ArmState:
         ids = self.geometry.all_ids
         res = await self.client.read_state(ids)
-        now = float(self.client.clock())  # type: ignore[operator]
+        now = self.client.clock()
         nan = float("nan")
 
         def st(i: int) -> m.ServoState | None:

@@ -85,3 +85,29 @@ def test_sync_read_sync_write_moves_the_bench_joints(sdk):
     assert gs.fastSyncRead() == COMM_SUCCESS
     assert all(abs(gs.getData(i, 132, 4) - goals[i]) <= 3 for i in ids)
     assert bus.parser.stats.bad_frames == 0
+
+
+async def test_asyncio_host_serves_the_sdk_from_a_thread():
+    """The PTY host inside an asyncio loop (``serve``), the blocking SDK in a worker thread."""
+    import asyncio
+
+    bus = ServoBus(VEH)
+    host = PtyServoHost(bus)
+    task = asyncio.create_task(host.serve())
+
+    def client():
+        port = PortHandler(host.path)
+        assert port.openPort() and port.setBaudRate(1_000_000)
+        try:
+            return PacketHandler(2.0).ping(port, 4), PacketHandler(2.0).read1ByteTxRx(port, 4, 146)
+        finally:
+            port.closePort()
+
+    try:
+        ping, temp = await asyncio.to_thread(client)
+    finally:
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+    assert ping == (1060, COMM_SUCCESS, 0)
+    assert temp == (25, COMM_SUCCESS, 0)
