@@ -108,6 +108,8 @@ class EmulatedServo:
         self.config = config or ServoEmulatorConfig()
         self._supply_v = motor.supply_v if supply_v is None else supply_v
         self.mem = bytearray(table.size)
+        item126 = table.at(126)
+        self._has_load = item126 is not None and item126.name == "Present Load"
         self._eeprom_overrides = dict(eeprom or {})
         self._eeprom_overrides["ID"] = dxl_id
         self.temperature_c = self.config.ambient_c
@@ -398,7 +400,7 @@ class EmulatedServo:
         s("Present Velocity", round(vel))
         s("Present PWM", round(self._pwm_out))
         ratio = self.current_a / self.motor.stall_current_a
-        if self.table.at(126).name == "Present Load":
+        if self._has_load:
             s("Present Load", max(-1000, min(1000, round(1000.0 * ratio))))
         else:
             s("Present Current", round(1000.0 * self.current_a))
@@ -544,7 +546,7 @@ class EmulatedServo:
             self._set("Profile Acceleration", 0)
             for g in ("Position P Gain", "Position I Gain", "Position D Gain", "Velocity P Gain",
                       "Velocity I Gain", "Feedforward 1st Gain", "Feedforward 2nd Gain"):
-                self._set(g, self.table[g].initial)
+                self._set(g, self.table[g].initial or 0)
             self._integral = 0.0
         if name == "Torque Enable" and value == 1 and not self.torque_enabled:
             self._integral = 0.0

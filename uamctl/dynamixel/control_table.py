@@ -46,7 +46,7 @@ class Item:
     range_from: tuple[str, str] | None = None
     """Dynamic range: (lower-limit item, upper-limit item); a leading ``-`` negates the item."""
 
-    def decode(self, raw: bytes) -> int:
+    def decode(self, raw: bytes | bytearray | memoryview) -> int:
         return int.from_bytes(raw, "little", signed=self.signed)
 
     def encode(self, value: int) -> bytes:

@@ -131,7 +131,8 @@ def decode_state(dxl_id: int, block: bytes, error: p.StatusError, table: ct.Cont
         o = it.address - STATE_ADDRESS
         return it.decode(block[o : o + it.size])
 
-    is_load = table.at(126) is not None and table.at(126).name == "Present Load"
+    item126 = table.at(126)
+    is_load = item126 is not None and item126.name == "Present Load"
     raw126 = val("Present Load") if is_load else val("Present Current")
     return ServoState(
         dxl_id=dxl_id,
@@ -335,7 +336,7 @@ class BusMaster:
         if t.kind == "read":
             st = t.got.get(t.dxl_id)
             good = st is not None and st.error.ok and len(st.params) == t.length
-            self._events.append(ReadResult(t.tx, t.dxl_id, t.address, st.params if good else None,
+            self._events.append(ReadResult(t.tx, t.dxl_id, t.address, st.params if good and st else None,
                                            st.error if st else None, timed_out))
             return
         data: dict[int, bytes] = {}

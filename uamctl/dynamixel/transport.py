@@ -14,6 +14,7 @@ import contextlib
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from uamctl.dynamixel import master as m
 
@@ -27,7 +28,7 @@ class SerialBusTransport:
         self.master = master
         self.port = port
         self.clock = clock
-        self._serial = None
+        self._serial: Any = None  # serial.Serial once open
         self._fd = -1
         self._loop: asyncio.AbstractEventLoop | None = None
         self._timer: asyncio.TimerHandle | None = None

@@ -142,17 +142,17 @@ class MotorConstants:
 
 def output_torque_nm(c: MotorConstants, voltage_v: F, joint_vel_rad_s: F) -> F:
     """Joint torque of eq. (1) for a terminal voltage (not clamped: see :func:`clamp_voltage_v`)."""
-    return c.torque_per_volt_nm_v * voltage_v - c.damping_nm_s * joint_vel_rad_s  # type: ignore[operator]
+    return c.torque_per_volt_nm_v * voltage_v - c.damping_nm_s * joint_vel_rad_s  # type: ignore[operator, return-value]
 
 
 def voltage_for_torque_v(c: MotorConstants, torque_nm: F, joint_vel_rad_s: F) -> F:
     """Inverse of :func:`output_torque_nm`: the voltage that gives ``torque_nm`` at this speed."""
-    return (torque_nm + c.damping_nm_s * joint_vel_rad_s) / c.torque_per_volt_nm_v  # type: ignore[operator]
+    return (torque_nm + c.damping_nm_s * joint_vel_rad_s) / c.torque_per_volt_nm_v  # type: ignore[operator, return-value]
 
 
 def motor_current_a(c: MotorConstants, voltage_v: F, joint_vel_rad_s: F) -> F:
     """Armature current i = (V − Ke n q̇) / R (the electrical pole is neglected, seed 003)."""
-    return (voltage_v - c.ke_v_s_rad * c.gear_ratio * joint_vel_rad_s) / c.resistance_ohm  # type: ignore[operator]
+    return (voltage_v - c.ke_v_s_rad * c.gear_ratio * joint_vel_rad_s) / c.resistance_ohm  # type: ignore[operator, return-value]
 
 
 def clamp_voltage_v(c: MotorConstants, voltage_v: float) -> float:
