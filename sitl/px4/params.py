@@ -60,12 +60,14 @@ class ParamStore:
         self._names: tuple[str, ...] = tuple(m.name for m in self._metas)
         self._index: dict[str, int] = {n: i for i, n in enumerate(self._names)}
         self._values: dict[str, float | int] = {m.name: coerce(m, m.boot_default) for m in self._metas}
+        self._defaults: dict[str, float | int] = dict(self._values)
+        self._modified: set[str] = set()
         self._listeners: list[Listener] = []
         self.version = 0
         if overrides:
             for name, value in overrides.items():
                 meta = get_meta(name)
-                self._values[name] = coerce(meta, value)
+                self._values[name] = self._defaults[name] = coerce(meta, value)
 
     # --- lookup ---------------------------------------------------------------------------
     def names(self) -> tuple[str, ...]:
@@ -133,6 +135,20 @@ class ParamStore:
         """Set from our own code (tests, runner options): a wrong name or value raises."""
         self._assign(name, coerce(get_meta(name), value))
 
+    def set_default(self, name: str, value: float | int) -> None:
+        """PX4 ``param set-default`` (airframe scripts): new default; the value follows unless set by the user."""
+        v = coerce(get_meta(name), value)
+        self._defaults[name] = v
+        if name not in self._modified:
+            self._assign(name, v, user=False)
+
+    def default_of(self, name: str) -> float | int:
+        get_meta(name)
+        return self._defaults[name]
+
+    def is_modified(self, name: str) -> bool:
+        return name in self._modified
+
     def load_qgc_params(self, text: str, *, check_ranges: bool = True) -> int:
         """Apply a QGC ``.params`` file; all or nothing. Returns the number of values applied.
 
@@ -143,7 +159,9 @@ class ParamStore:
             self._assign(line.name, line.value)
         return len(lines)
 
-    def _assign(self, name: str, value: float | int) -> None:
+    def _assign(self, name: str, value: float | int, user: bool = True) -> None:
+        if user:
+            self._modified.add(name)
         if self._values[name] == value and type(self._values[name]) is type(value):
             return
         self._values[name] = value

@@ -1,0 +1,142 @@
+"""A small rigid-body quadrotor written here, so the PX4 stack's closed-loop tests do not depend on
+the MuJoCo plant: Newton–Euler with diagonal inertia, per-rotor first-order lag, thrust curve
+``T = T_max·((1 − a)·u + a·u²)``, drag torque ±kQ/kT·T, a flat ground at z = 0 (NED) that
+stops the fall and levels the vehicle, linear drag. Perfect sensors and estimator (no delay)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from sitl.px4.interface import MavResult, VehicleCommand
+from sitl.px4.params import ParamStore
+from sitl.px4.stack import Px4Stack
+from sitl.types import BatteryState, EstimatorOutput, ImuSample
+from uamctl.model.vehicle import GRAVITY_M_S2, Vehicle, load_vehicle
+
+
+def _qmul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
+
+
+def _rot(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+@dataclass
+class QuadSim:
+    vehicle: Vehicle
+    stack: Px4Stack
+    physics_dt_s: float = 0.001
+    control_every: int = 4
+    t: float = 0.0
+    pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    q: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    w: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    u: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    cmd: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    extra_mass_kg: float = 0.0
+    steps: int = 0
+    log: list[tuple[float, float, float, int, bool]] = field(default_factory=list)
+    on_control: Callable[[QuadSim], None] | None = None
+
+    def __post_init__(self) -> None:
+        r = self.vehicle.rotors
+        self.m = self.vehicle.total_mass_kg + self.extra_mass_kg
+        self.J = np.array(self.vehicle.body.inertia_kg_m2) + 0.02
+        self.rp = np.array(r.positions_frd_m())
+        self.spin = np.array(r.spin_directions(), dtype=float)
+        self.acc_ned = np.zeros(3)
+        self.omega_dot = np.zeros(3)
+
+    def estimate(self) -> EstimatorOutput:
+        return EstimatorOutput(self.t, self.t, self.pos.copy(), self.vel.copy(), self.acc_ned.copy(), self.q.copy(),
+                               self.w.copy(), True, True, True, True, True, max(-self.pos[2], 0.0), 47.397742, 8.545594, 488.0)
+
+    def step(self) -> None:
+        if self.steps % self.control_every == 0:
+            if self.on_control is not None:
+                self.on_control(self)
+            imu = ImuSample(self.t, np.zeros(3), self.w.copy())
+            out = self.stack.update(self.t, imu, self.estimate(), BatteryState(self.t, 16.0, 10.0, 0.9, 100.0))
+            self.cmd = np.asarray(out.motor, dtype=float)
+            st = self.stack.status()
+            self.log.append((self.t, -self.pos[2], float(np.linalg.norm(self.vel)), st.nav_state, st.armed))
+        r = self.vehicle.rotors
+        dt = self.physics_dt_s
+        self.u += dt / r.time_constant_s * (self.cmd - self.u)
+        a = r.thrust_curve_quadratic
+        thrust = r.max_thrust_n * ((1 - a) * self.u + a * self.u * self.u)
+        f_body = np.array([0.0, 0.0, -thrust.sum()])
+        tau = np.zeros(3)
+        for i in range(4):
+            tau += np.cross(self.rp[i], [0.0, 0.0, -thrust[i]])
+        tau[2] += float(np.sum(self.spin * r.drag_torque_ratio_m * thrust))
+        R = _rot(self.q)
+        f_ned = R @ f_body + np.array([0.0, 0.0, self.m * GRAVITY_M_S2]) - self.vehicle.body.drag_linear_n_per_m_s * self.vel
+        acc = f_ned / self.m
+        wdot = (tau - np.cross(self.w, self.J * self.w)) / self.J
+        on_ground = self.pos[2] >= 0.0 and (acc[2] >= 0.0 or self.vel[2] > 0.0)
+        if on_ground:
+            acc[:] = 0.0
+            self.vel[:] = 0.0
+            self.pos[2] = 0.0
+            self.w[:] = 0.0
+            wdot[:] = 0.0
+            yaw = math.atan2(2 * (self.q[0] * self.q[3] + self.q[1] * self.q[2]), 1 - 2 * (self.q[2] ** 2 + self.q[3] ** 2))
+            self.q = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        else:
+            self.vel += acc * dt
+            self.pos += self.vel * dt
+            self.w += wdot * dt
+            dq = _qmul(self.q, np.array([0.0, *self.w])) * 0.5 * dt
+            self.q = self.q + dq
+            self.q /= np.linalg.norm(self.q)
+        self.acc_ned = acc
+        self.t += dt
+        self.steps += 1
+
+    def run(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.physics_dt_s))):
+            self.step()
+
+    def run_until(self, cond: Callable[[QuadSim], bool], timeout_s: float) -> bool:
+        end = self.t + timeout_s
+        while self.t < end:
+            self.step()
+            if self.steps % self.control_every == 0 and cond(self):
+                return True
+        return False
+
+    def command(self, command: int, *params: float, **kw) -> MavResult:
+        p = list(params) + [math.nan] * (7 - len(params))
+        res = self.stack.handle_command(VehicleCommand(command, *p, **kw), self.t)
+        return res.result
+
+
+@pytest.fixture
+def vehicle() -> Vehicle:
+    return load_vehicle()
+
+
+@pytest.fixture
+def make_sim(vehicle: Vehicle) -> Callable[..., QuadSim]:
+    def make(params: ParamStore | None = None, **kw) -> QuadSim:
+        store = params if params is not None else ParamStore()
+        if not store.is_modified("THR_MDL_FAC"):
+            store.set_value("THR_MDL_FAC", vehicle.rotors.thrust_curve_quadratic)
+        stack = Px4Stack(store, vehicle)
+        return QuadSim(vehicle, stack, **kw)
+
+    return make
