@@ -1,0 +1,95 @@
+"""IMU samples from the truth, with PX4 SIH's noise (``sih.cpp`` ``reconstruct_sensors_signals``).
+
+PX4 SIH adds white Gaussian noise to the ideal specific force and body rate at every step:
+accelerometer σ = (0.5, 1.7, 1.4) m/s² per FRD axis while the rotors produce thrust (airframe
+vibration), 0.1 m/s² when they do not; gyroscope σ = (0.14, 0.07, 0.03) rad/s with thrust,
+0.01 rad/s without; the gyro also sees the Earth's rotation. These are the defaults here. On top of
+SIH, a constant bias per axis and a bias random walk can be configured (real MEMS parts have both;
+SIH has neither, so both default to zero). The random generator is passed in; time is an argument.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sitl.types import ImuSample, TruthState
+from uamctl.config.schema import param
+
+EARTH_RATE_RAD_S = 7.2921150e-5
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ImuConfig:
+    accel_noise_m_s2: tuple[float, float, float] = param((0.5, 1.7, 1.4), unit="m/s²", lo=0.0, hi=20.0, doc="accelerometer white-noise σ per FRD axis with rotor thrust (SIH)")
+    accel_noise_idle_m_s2: float = param(0.1, unit="m/s²", lo=0.0, hi=20.0, doc="accelerometer noise σ with no thrust (SIH)")
+    gyro_noise_rad_s: tuple[float, float, float] = param((0.14, 0.07, 0.03), unit="rad/s", lo=0.0, hi=5.0, doc="gyroscope white-noise σ per FRD axis with rotor thrust (SIH)")
+    gyro_noise_idle_rad_s: float = param(0.01, unit="rad/s", lo=0.0, hi=5.0, doc="gyroscope noise σ with no thrust (SIH)")
+    accel_bias_m_s2: tuple[float, float, float] = param((0.0, 0.0, 0.0), unit="m/s²", lo=-5.0, hi=5.0, doc="constant accelerometer bias (FRD)")
+    gyro_bias_rad_s: tuple[float, float, float] = param((0.0, 0.0, 0.0), unit="rad/s", lo=-1.0, hi=1.0, doc="constant gyroscope bias (FRD)")
+    accel_bias_walk_m_s2_sqrt_s: float = param(0.0, unit="m/s²/√s", lo=0.0, hi=1.0, doc="accelerometer bias random walk")
+    gyro_bias_walk_rad_s_sqrt_s: float = param(0.0, unit="rad/s/√s", lo=0.0, hi=0.1, doc="gyroscope bias random walk")
+    earth_rate: bool = param(True, doc="add the Earth's rotation to the gyro (SIH does)")
+    latitude_deg: float = param(47.397742, unit="deg", lo=-90.0, hi=90.0, doc="latitude for the Earth-rate vector (SIH_LOC_LAT0)")
+    thrust_threshold_n: float = param(0.05, unit="N", lo=0.0, hi=100.0, doc="total rotor thrust above which the 'with thrust' noise applies")
+
+
+def _rotate_ned_to_frd(q_wxyz: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
+    """Rᵀ·v for the FRD->NED rotation q (w, x, y, z)."""
+    w, x, y, z = q_wxyz
+    r = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+    return r.T @ v_ned
+
+
+class Imu:
+    """``update(truth, now_s) -> ImuSample``: noise, bias and Earth rate on the ideal values."""
+
+    def __init__(self, config: ImuConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self._rng = rng
+        self._accel_bias = np.array(config.accel_bias_m_s2, dtype=float)
+        self._gyro_bias = np.array(config.gyro_bias_rad_s, dtype=float)
+        self._sig_a = np.array(config.accel_noise_m_s2, dtype=float)
+        self._sig_g = np.array(config.gyro_noise_rad_s, dtype=float)
+        lat = math.radians(config.latitude_deg)
+        self._earth_ned = np.array([math.cos(lat), 0.0, -math.sin(lat)]) * EARTH_RATE_RAD_S
+        self._last_s: float | None = None
+
+    @property
+    def accel_bias_m_s2(self) -> np.ndarray:
+        return self._accel_bias.copy()
+
+    @property
+    def gyro_bias_rad_s(self) -> np.ndarray:
+        return self._gyro_bias.copy()
+
+    def reset(self) -> None:
+        self._accel_bias = np.array(self.config.accel_bias_m_s2, dtype=float)
+        self._gyro_bias = np.array(self.config.gyro_bias_rad_s, dtype=float)
+        self._last_s = None
+
+    def update(self, truth: TruthState, now_s: float) -> ImuSample:
+        c = self.config
+        rng = self._rng
+        if self._last_s is not None and now_s > self._last_s:
+            dt = now_s - self._last_s
+            if c.accel_bias_walk_m_s2_sqrt_s > 0.0:
+                self._accel_bias = self._accel_bias + c.accel_bias_walk_m_s2_sqrt_s * math.sqrt(dt) * rng.standard_normal(3)
+            if c.gyro_bias_walk_rad_s_sqrt_s > 0.0:
+                self._gyro_bias = self._gyro_bias + c.gyro_bias_walk_rad_s_sqrt_s * math.sqrt(dt) * rng.standard_normal(3)
+        self._last_s = now_s
+        thrusting = float(np.sum(truth.rotor_thrust_n)) > c.thrust_threshold_n
+        sig_a = self._sig_a if thrusting else c.accel_noise_idle_m_s2
+        sig_g = self._sig_g if thrusting else c.gyro_noise_idle_rad_s
+        noise = rng.standard_normal(6)
+        accel = truth.specific_force_frd_m_s2 + self._accel_bias + sig_a * noise[0:3]
+        gyro = truth.angular_velocity_frd_rad_s + self._gyro_bias + sig_g * noise[3:6]
+        if c.earth_rate:
+            gyro = gyro + _rotate_ned_to_frd(truth.q_wxyz, self._earth_ned)
+        return ImuSample(now_s, accel, gyro)
