@@ -63,8 +63,10 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0) -> tuple[flo
         sp = TrajectorySetpoint(now, np.array([0.0, 0.0, HOVER_Z_M]), nan3, nan3, 0.0, math.nan)
         stack.on_offboard_setpoint(OffboardControlMode(now, position=True), sp, now)
 
-    sim.run_for(2.0)                           # estimator converges, home is set
-    setpoint(sim.time_s)
+    sim.run_for(4.0)                           # estimator valid (3 s), home set
+    for _ in range(10):                        # stream before switching, as MAVSDK does
+        setpoint(sim.time_s)
+        sim.run_for(0.05)
     r1 = stack.handle_command(VehicleCommand(176, 1, 6, 0), sim.time_s)
     r2 = stack.handle_command(VehicleCommand(400, 1, 0), sim.time_s)
     t0 = time.perf_counter()

@@ -34,6 +34,8 @@ from sitl.px4.interface import FlightStack, ManualControl, Severity
 from sitl.types import BatteryState, EstimatorOutput, ImuSample, TruthState, Vec
 from uamctl.config.schema import param
 
+_NEVER = 1 << 62
+
 
 class PlantLike(Protocol):
     timestep_s: float
@@ -68,7 +70,7 @@ class SimTiming:
     physics_dt_s: float = param(0.001, unit="s", choices=(0.001, 0.0005), doc="physics step (1 kHz default, 0.5 ms the paper's)")
     control_period_s: float = param(0.004, unit="s", lo=0.0005, hi=0.02, doc="PX4 update interval (PX4 SITL lockstep: 4 ms)")
     servo_period_s: float = param(0.004, unit="s", lo=0.0005, hi=0.02, doc="servo firmware -> voltage update interval")
-    io_period_s: float = param(0.002, unit="s", lo=0.0005, hi=0.05, doc="longest wait of a received packet before it is handled")
+    io_period_s: float = param(0.004, unit="s", lo=0.0005, hi=0.05, doc="MAVLink I/O tick: longest wait of a packet or stream deadline before it is served")
     rc_period_s: float = param(0.02, unit="s", lo=0.005, hi=0.1, doc="RC input refresh while simulated RC is on (50 Hz)")
 
 
@@ -138,6 +140,7 @@ class Simulator:
     def add_endpoint(self, server: Px4MavlinkServer, link: Link | None) -> Endpoint:
         ep = Endpoint(server, link)
         self.endpoints.append(ep)
+        self._next_io = min(self._next_io, self._steps)
         return ep
 
     def broadcast_statustext(self, severity: Severity | int, text: str) -> None:
@@ -222,10 +225,14 @@ class Simulator:
         self.stats.control_updates += 1
 
     def _service_io(self) -> int:
-        """Move bytes between links and servers; returns the step of the next I/O event."""
+        """Move bytes between links and servers; returns the step of the next I/O tick.
+
+        I/O runs on a fixed tick (``io_period_s``, by default the PX4 update interval, so the
+        physics batches are not split): packets, stream deadlines and link delivery times are
+        served at the first tick at or after they fall due, as PX4's MAVLink thread serves them
+        on its own loop. Stream rates stay exact on average (deadlines advance by the interval).
+        """
         now = self.time_s
-        s = self._steps
-        nxt = s + self._io_every
         for ep in self.endpoints:
             server, link = ep.server, ep.link
             if link is not None:
@@ -239,15 +246,8 @@ class Simulator:
                     link.send(out, now)
                 else:
                     link.service(now)
-                nxt = min(nxt, self._step_at(link.next_deadline()))
-            nxt = min(nxt, self._step_at(server.next_deadline()))
         self.stats.io_services += 1
-        return max(nxt, s + 1)
-
-    def _step_at(self, t_s: float) -> int:
-        if t_s == math.inf:
-            return 1 << 62
-        return math.ceil(t_s / self.dt_s - 1e-9)
+        return self._steps + self._io_every if self.endpoints else _NEVER
 
     # ------------------------------------------------------------------ real time
     def stop(self) -> None:
@@ -283,7 +283,7 @@ class Simulator:
             lag = target - self.time_s
             if lag > self.stats.realtime_lag_max_s:
                 self.stats.realtime_lag_max_s = lag
-            next_event_s = min(self._next_io, self._next_control) * self.dt_s
+            next_event_s = min(self._next_io, self._next_control, self._next_servo) * self.dt_s
             wall_wait = (next_event_s - (t0_sim + (time.monotonic() - t0_wall) * speed_factor)) / speed_factor
             await asyncio.sleep(min(max(wall_wait, 0.0), max_sleep_s))
 
