@@ -23,6 +23,7 @@ COMMANDS: tuple[str, ...] = (
     "uamctl.cli.params",
     "uamctl.cli.sitl",
     "uamctl.cli.arm",
+    "uamctl.cli.armcheck",
 )
 
 

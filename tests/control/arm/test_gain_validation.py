@@ -73,3 +73,20 @@ def test_input_validation():
     bad[3, 1] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
         validate_smc_gains(ARM, T, bad, np.zeros_like(bad), np.zeros_like(bad))
+
+
+def test_cli_arm_check(capsys):
+    from uamctl.cli.main import main
+
+    assert main(["arm-check", "--from", "0", "0", "0", "--to", "90", "90", "-90", "--tf", "4", "--disturbance", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "| 2 | 0.4261 | 3.3786 | 11.1 |" in out and "PASS" in out
+    assert main(["arm-check", "--from", "0", "0", "0", "--to", "90", "90", "-90", "--tf", "0.6", "--payload", "0.4",
+                 "--disturbance", "0.05", "--json"]) == 1
+    import json
+
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["passed"] is False and doc["joints"][1]["ok"] is False
+    assert main(["arm-check", "--from", "0", "0", "--to", "1", "1"]) == 2
+    assert main(["arm-check", "--from", "0", "0", "0", "--to", "0", "120", "0"]) == 2  # beyond 100° limit
+    assert "outside its limits" in capsys.readouterr().err

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamctl.config.schema import ConfigError, param
-from uamctl.control.arm.common import check_dt, errors, sig
+from uamctl.control.arm.common import check_dt, errors
 from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
 from uamctl.control.arm.types import (
     FloatArray,
@@ -109,38 +109,54 @@ class Abstgsmc:
             cmd = self._out.command(np.full(n, math.nan), q)
             self._updates += 1
             return cmd
+        # Per-joint scalar arithmetic: for three joints it is several times cheaper than numpy's
+        # per-call overhead on length-3 arrays (this runs at the servo rate).
+        s = ed + g.lam * e
+        if self._s0 is None:
+            self._s0 = s.copy()
+        decay = self._s0 * math.exp(-g.kappa * self._t_s)
+        sigma = s - decay
+        w = np.empty(n)
+        gain = np.empty(n)
+        use_barrier = [False] * n
+        eps = g.band
+        for j in range(n):
+            sj = float(sigma[j])
+            a = abs(sj)
+            if not self._entered[j] and a < eps and abs(float(s[j])) < eps:
+                self._entered[j] = True
+                self.entry_time_s[j] = self._t_s
+            if g.barrier and self._entered[j]:
+                if a < eps:
+                    use_barrier[j] = True
+                    kj = min(g.barrier_scale * a / (eps - a), a / dt_s, g.gain_max)
+                else:
+                    self.barrier_escapes += 1
+                    kj = float(self._k[j])
+            else:
+                kj = float(self._k[j])
+            sgn = 1.0 if sj > 0.0 else -1.0 if sj < 0.0 else 0.0
+            gain[j] = kj
+            w[j] = g.k_linear * sj + g.k1 * math.sqrt(a) * sgn + float(self._z[j]) + kj * sgn
+        m, h = self.arm.terms(q, qd)
         with np.errstate(all="ignore"):
-            s = ed + g.lam * e
-            if self._s0 is None:
-                self._s0 = s.copy()
-            decay = self._s0 * math.exp(-g.kappa * self._t_s)
-            sigma = s - decay
-            a_sigma = np.abs(sigma)
-            inside = (a_sigma < g.band) & (np.abs(s) < g.band)
-            newly = inside & ~self._entered
-            self.entry_time_s = np.where(newly, self._t_s, self.entry_time_s)
-            self._entered |= inside
-            in_band = a_sigma < g.band
-            use_barrier = g.barrier & self._entered & in_band
-            self.barrier_escapes += int(np.any(g.barrier & self._entered & ~in_band))
-            barrier_gain = np.where(in_band, g.barrier_scale * a_sigma / np.maximum(g.band - a_sigma, 1e-12), g.gain_max)
-            barrier_gain = np.minimum(np.minimum(barrier_gain, a_sigma / dt_s), g.gain_max)
-            gain = np.where(use_barrier, barrier_gain, self._k)
-            sgn = np.sign(sigma)
-            w = g.k_linear * sigma + g.k1 * sig(sigma, 0.5) + self._z + gain * sgn
-            m, h = self.arm.terms(q, qd)
-            v = np.asarray(reference.acceleration_rad_s2, dtype=float) + g.lam * ed + g.kappa * decay + w
-            u = m @ v + h
+            u = m @ (np.asarray(reference.acceleration_rad_s2, dtype=float) + g.lam * ed + g.kappa * decay + w) + h
         cmd = self._out.command(u, q)
         # Adaptation and integration after the output: they shape the next step.
-        if cmd.valid and np.all(np.isfinite(sigma)):
-            adapting = ~use_barrier
-            grow = a_sigma > g.dead_zone
-            k_next = np.where(grow, self._k + g.adaptation_rate * a_sigma * dt_s,
-                              self._k - g.leakage * (self._k - g.gain_initial) * dt_s)
-            self._k = np.where(adapting, np.clip(k_next, 0.0, g.gain_max), self._k)
-            z_next = np.clip(self._z + g.k2 * sgn * dt_s, -g.integral_max, g.integral_max)
-            self._z = np.where(cmd.saturated, self._z, z_next)
+        if cmd.valid:
+            for j in range(n):
+                sj = float(sigma[j])
+                a = abs(sj)
+                if not use_barrier[j]:
+                    kj = float(self._k[j])
+                    if a > g.dead_zone:
+                        kj += g.adaptation_rate * a * dt_s
+                    else:
+                        kj -= g.leakage * (kj - g.gain_initial) * dt_s
+                    self._k[j] = min(max(kj, 0.0), g.gain_max)
+                if not cmd.saturated[j]:
+                    sgn = 1.0 if sj > 0.0 else -1.0 if sj < 0.0 else 0.0
+                    self._z[j] = min(max(float(self._z[j]) + g.k2 * sgn * dt_s, -g.integral_max), g.integral_max)
         self._t_s += dt_s
         self._updates += 1
         self._saturated_steps += int(cmd.saturated.any())

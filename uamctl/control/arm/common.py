@@ -19,12 +19,12 @@ def errors(state: JointState, reference: JointReference, n: int) -> tuple[FloatA
     r = np.asarray(reference.position_rad, dtype=float)
     rd = np.asarray(reference.velocity_rad_s, dtype=float)
     rdd = np.asarray(reference.acceleration_rad_s2, dtype=float)
-    for name, v in (("position_rad", q), ("velocity_rad_s", qd), ("reference.position_rad", r),
-                    ("reference.velocity_rad_s", rd), ("reference.acceleration_rad_s2", rdd)):
-        if v.shape != (n,):
-            raise ValueError(f"{name}: expected shape ({n},), got {v.shape}")
-    finite = bool(np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(r))
-                  and np.all(np.isfinite(rd)) and np.all(np.isfinite(rdd)))
+    if not (q.shape == qd.shape == r.shape == rd.shape == rdd.shape == (n,)):
+        raise ValueError(
+            f"joint state and reference must all have shape ({n},), got "
+            f"{q.shape}, {qd.shape}, {r.shape}, {rd.shape}, {rdd.shape}"
+        )
+    finite = bool(np.isfinite(np.concatenate((q, qd, r, rd, rdd))).all())
     return q, qd, r - q, rd - qd, finite
 
 

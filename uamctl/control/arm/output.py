@@ -55,15 +55,16 @@ class ServoOutput:
 
     def command(self, torque_nm: ArrayLike, position_rad: FloatArray) -> JointCommand:
         raw = np.asarray(torque_nm, dtype=float)
-        valid = bool(np.all(np.isfinite(raw)))
+        valid = bool(np.isfinite(raw).all())
         if not valid:
             raw = self._zero
-        u = np.clip(raw, -self.torque_limit_nm, self.torque_limit_nm)
-        saturated = np.abs(raw) >= self.torque_limit_nm
+        lim = self.torque_limit_nm
+        u = np.minimum(np.maximum(raw, -lim), lim)
+        saturated = np.abs(raw) >= lim
         volts = u / self.torque_per_volt_nm_v
-        pwm = tuple(int(max(-PWM_LIMIT_TICK, min(PWM_LIMIT_TICK, round(v * PWM_LIMIT_TICK / self.supply_v)))) for v in volts)
+        pwm = tuple(np.rint(volts * (PWM_LIMIT_TICK / self.supply_v)).astype(int).tolist())
         q = np.asarray(position_rad, dtype=float)
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             q = np.clip(np.nan_to_num(q, nan=0.0), self.lower_rad, self.upper_rad)
-        goal = np.clip(q + u / self.position_stiffness_nm_rad, self.lower_rad, self.upper_rad)
+        goal = np.minimum(np.maximum(q + u / self.position_stiffness_nm_rad, self.lower_rad), self.upper_rad)
         return JointCommand(u, volts, pwm, goal, saturated, valid)

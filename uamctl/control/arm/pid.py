@@ -56,8 +56,9 @@ class Pid:
         q, _qd, e, ed, finite = errors(state, reference, self.arm.n_joints)
         if finite:
             limit = self.arm.torque_limit_nm
-            pushing_out = ((self._last_u >= limit) & (e > 0)) | ((self._last_u <= -limit) & (e < 0))
-            grown = np.clip(self._integral + e * dt_s, -g.integral_limit, g.integral_limit)
+            # Conditional integration: frozen where the output is saturated the way e pushes.
+            pushing_out = np.sign(e) * self._last_u >= limit
+            grown = np.minimum(np.maximum(self._integral + e * dt_s, -g.integral_limit), g.integral_limit)
             self._integral = np.where(pushing_out, self._integral, grown)
         with np.errstate(all="ignore"):
             u = g.kp * e + g.ki * self._integral + g.kd * ed
