@@ -191,12 +191,12 @@ def test_attitude_degenerate_inputs(name):
 
 def test_gains_from_toml_file(tmp_path):
     f = tmp_path / "gains.toml"
-    f.write_text("[position.gftsmc]\nalpha = 2.0\n[position.gftsmc.limits]\nup_m_s2 = 3.0\n[attitude.iohtc]\nk1 = 40.0\n")
+    f.write_text("[position.gftsmc]\nalpha = 2.0\n[position.gftsmc.limits]\nup_m_s2 = 3.0\n[attitude.iohtc]\nk1 = [40.0, 40.0, 10.0]\n")
     g = load_gains_file(f, "position", "gftsmc")
     assert (g.alpha, g.limits.up_m_s2, g.beta) == (2.0, 3.0, 0.6)
     assert make_position_law("gftsmc", g).gains.alpha == 2.0
-    assert load_gains_file(f, "attitude", "iohtc").k1 == 40.0
-    assert load_gains_file(f, "attitude", "ttc").k1 == 63.0  # no table: defaults
+    assert load_gains_file(f, "attitude", "iohtc").k1 == (40.0, 40.0, 10.0)
+    assert load_gains_file(f, "attitude", "ttc").k1 == (39.7, 39.7, 9.9)  # no table: defaults
     f.write_text("[position.gftsmc]\nalpah = 2.0\n")
     with pytest.raises(ConfigError, match=r"unknown key position\.gftsmc\.alpah"):
         load_gains_file(f, "position", "gftsmc")

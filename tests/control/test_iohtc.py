@@ -45,7 +45,7 @@ def settling_time(ts, es, band):
 
 @pytest.mark.parametrize("make", [
     lambda: Ttc(TtcGains(plant=WIDE)),
-    lambda: Iohtc(IohtcGains(k=0.0, upsilon=1e-9, plant=WIDE)),  # the homogeneous limit of IOHTC
+    lambda: Iohtc(IohtcGains(k=(0.0, 0.0, 0.0), upsilon=(1e-9, 1e-9, 1e-9), plant=WIDE)),  # the homogeneous limit of IOHTC
 ], ids=["ttc", "iohtc_k0"])
 def test_settling_time_scales_with_homogeneity_weights(make):
     # Degree −1, weights (3, 2, 1): (e1, e2, ϑ) → (λ³e1, λ²e2, λϑ) maps trajectories to
@@ -73,15 +73,15 @@ def test_default_iohtc_settling_scales_sublinearly_and_is_fast():
 def test_integral_rejects_constant_matched_disturbance():
     d = 10.0  # rad/s², unknown to the law
     law = Iohtc()
-    ts, es, us = roll_sim(law, 0.2, 0.0, 6.0, 1e-3, d=lambda t: d)
-    # The error goes to zero: below 1e-3 rad after 2 s, below 1e-6 rad after 5 s (inside |x| < υ
+    ts, es, us = roll_sim(law, 0.2, 0.0, 8.0, 1e-3, d=lambda t: d)
+    # The error goes to zero: below 1e-3 rad after 3 s, below 1e-5 rad after 6 s (inside |x| < υ
     # the σ_υ smoothing makes the last decades exponential, see the law's docstring).
-    assert max(abs(e) for t, e in zip(ts, es, strict=True) if t > 2.0) < 1e-3
-    assert max(abs(e) for t, e in zip(ts, es, strict=True) if t > 5.0) < 1e-6
+    assert max(abs(e) for t, e in zip(ts, es, strict=True) if t > 3.0) < 1e-3
+    assert max(abs(e) for t, e in zip(ts, es, strict=True) if t > 6.0) < 1e-5
     # ϑ has learnt the disturbance: ϑ = −d at the equilibrium e1 = s = 0.
     assert law.status().integral[0] == pytest.approx(-d, rel=0.01)
     # Without the integral (k3 = k4 = 0) the same disturbance leaves a steady error.
-    ts, es, _ = roll_sim(Iohtc(IohtcGains(k3=0.0, k4=0.0)), 0.2, 0.0, 4.0, 1e-3, d=lambda t: d)
+    ts, es, _ = roll_sim(Iohtc(IohtcGains(k3=(0.0, 0.0, 0.0), k4=(0.0, 0.0, 0.0))), 0.2, 0.0, 4.0, 1e-3, d=lambda t: d)
     assert abs(es[-1]) > 1e-3
 
 
@@ -105,12 +105,12 @@ def test_iohtc_hand_computed_output():
     law = Iohtc(g)
     phi, p = 0.1, -0.3
     cmd = law.update(AttitudeState(quat_from_euler(phi, 0.0, 0.0), (p, 0.0, 0.0)), HOLD, 0.004)
-    s = p + g.k * phi
-    v = -g.k1 * abs(phi) ** (1 / 3) * math.tanh(phi / g.upsilon) - g.k2 * abs(s) ** 0.5 * math.tanh(s / g.upsilon)
+    s = p + g.k[0] * phi
+    v = -g.k1[0] * abs(phi) ** (1 / 3) * math.tanh(phi / g.upsilon[0]) - g.k2[0] * abs(s) ** 0.5 * math.tanh(s / g.upsilon[0])
     jx = g.plant.inertia_kg_m2[0]
     assert cmd.torque_frd_nm[0] == pytest.approx(jx * v, rel=1e-9)
     assert cmd.angular_acceleration_frd_rad_s2[0] == pytest.approx(v, rel=1e-9)
-    rate = -g.k3 * math.tanh(phi / g.upsilon) - g.k4 * math.tanh(s / g.upsilon)
+    rate = -g.k3[0] * math.tanh(phi / g.upsilon[0]) - g.k4[0] * math.tanh(s / g.upsilon[0])
     assert law.status().integral[0] == pytest.approx(rate * 0.004, rel=1e-9)
     assert law.status().sliding_variable[0] == pytest.approx(s)
 
@@ -121,7 +121,7 @@ def test_integral_antiwindup_and_reset():
     for _ in range(500):
         cmd = law.update(st, HOLD, 0.004)
     assert cmd.saturated[0]
-    # ϑ would have run to +k3·2 s ≈ 18 rad/s² (and further): frozen while saturated.
+    # ϑ would have run to +k3·2 s ≈ 9 rad/s² (and further): frozen while saturated.
     assert law.status().integral[0] == pytest.approx(0.0, abs=1e-9)
     assert law.status().saturated_steps == 500
     # it clamps at ±integral_limit when not saturated

@@ -21,15 +21,20 @@ Observed property of this reconstruction, stated so nobody is surprised: inside 
 finite-time, and the linearisation at the origin is not Hurwitz (char. polynomial
 ``λ³ + (k4/υ)λ + (k3 + k·k4)/υ``): the decay rests on the higher-order terms. Measured on the
 roll axis (tests/control/test_iohtc.py) with the defaults and an unknown d = 10 rad/s²: the
-error peaks below 1e-3 rad 2 s after a 0.2 rad step and falls about a decade per second after
-that (< 1e-6 rad by 5 s). A much smaller υ than the loop period can resolve chatters instead
+error is below 1e-3 rad 3 s after a 0.2 rad step and falls about a decade per 1.3 s after that
+(4e-5 rad at 5–6 s, 1e-7 at 7–8 s). A much smaller υ than the loop period can resolve chatters instead
 (υ = 0.2 mrad at 250 Hz leaves a 2e-6 rad limit cycle).
 
 Changes for a vehicle that flies: the torque is clamped to the plant's limits, ϑ is clamped to
 ``±integral_limit`` and frozen while the output is saturated in the direction ϑ pushes it.
 The paper's optimized gains were not published in the extracted text; the defaults are the
 Torres-González set (``k1 = 25 L^(2/3), k2 = 15 L^(1/2), k3 = 2.3 L, k4 = 1.1 L``) at
-``L = 4 rad/s³`` (control-spec §3), with k and υ chosen for this vehicle.
+``L = 2 rad/s³`` on roll and pitch and ``L = 0.25 rad/s³`` on yaw (PX4's yaw rate loop is ~5×
+slower: τ_r = 0.25 s plus its 2 Hz torque low-pass), with k and υ chosen for this vehicle. Yaw
+needs υ = 0.2 rad (a near-linear law within ±11°): with υ = 5 mrad the twisting terms' high
+near-origin gain against that slow loop leaves a ±0.14 rad yaw limit cycle (measured). L = 4 settles faster
+on a torque-driven plant but through PX4's rate loop and 45 ms rotors it leaves a 0.5° limit
+cycle (tests/control/test_rate_command.py); L = 2 settles a 20° step there in ≈ 0.5 s.
 """
 
 from __future__ import annotations
@@ -48,18 +53,19 @@ from uamctl.control.types import (
     AngularAccelerationCommand,
     AttitudeReference,
     AttitudeState,
+    Axis3,
     LawStatus,
 )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IohtcGains:
-    k: float = param(2.0, unit="1/s", lo=0.0, hi=100.0, doc="sliding variable s = e2 + k·e1")
-    k1: float = param(63.0, unit="rad^(2/3)/s²", lo=0.0, hi=1e4, doc="gain of |e1|^(1/3)σ(e1)")
-    k2: float = param(30.0, unit="rad^(1/2)/s^(3/2)", lo=0.0, hi=1e4, doc="gain of |s|^(1/2)σ(s)")
-    k3: float = param(9.2, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(e1)")
-    k4: float = param(4.4, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(s)")
-    upsilon: float = param(0.005, unit="rad", lo=1e-9, hi=1.0, doc="υ of the smooth sign tanh(x/υ)")
+    k: Axis3 = param((2.0, 2.0, 0.5), unit="1/s", lo=0.0, hi=100.0, doc="sliding variable s = e2 + k·e1 (roll, pitch, yaw)")
+    k1: Axis3 = param((39.7, 39.7, 9.9), unit="rad^(2/3)/s²", lo=0.0, hi=1e4, doc="gain of |e1|^(1/3)σ(e1) (roll, pitch, yaw)")
+    k2: Axis3 = param((21.2, 21.2, 7.5), unit="rad^(1/2)/s^(3/2)", lo=0.0, hi=1e4, doc="gain of |s|^(1/2)σ(s) (roll, pitch, yaw)")
+    k3: Axis3 = param((4.6, 4.6, 0.58), unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(e1) (roll, pitch, yaw)")
+    k4: Axis3 = param((2.2, 2.2, 0.28), unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(s) (roll, pitch, yaw)")
+    upsilon: Axis3 = param((0.005, 0.005, 0.2), unit="rad", lo=1e-9, hi=1.0, doc="υ of the smooth sign tanh(x/υ) (roll, pitch, yaw)")
     integral_limit: float = param(60.0, unit="rad/s²", lo=0.0, hi=1e4, doc="|ϑ| bound (largest disturbance acceleration to absorb)")
     plant: AttitudePlant = field(default_factory=AttitudePlant)
 
@@ -86,18 +92,17 @@ class Iohtc:
         g = self.gains
         err = attitude_errors(state, reference, g.plant.error_form)
         e1, e2 = err.e1, err.e2
-        ups = g.upsilon
         th = self._theta
         v = [0.0, 0.0, 0.0]
         rates = [0.0, 0.0, 0.0]
         s3 = [0.0, 0.0, 0.0]
         for i in range(3):
             a = e1[i]
-            s = e2[i] + g.k * a
-            sa = math.tanh(a / ups)
-            ss = math.tanh(s / ups)
-            v[i] = -g.k1 * abs(a) ** (1.0 / 3.0) * sa - g.k2 * math.sqrt(abs(s)) * ss + th[i]
-            rates[i] = -g.k3 * sa - g.k4 * ss
+            s = e2[i] + g.k[i] * a
+            sa = math.tanh(a / g.upsilon[i])
+            ss = math.tanh(s / g.upsilon[i])
+            v[i] = -g.k1[i] * abs(a) ** (1.0 / 3.0) * sa - g.k2[i] * math.sqrt(abs(s)) * ss + th[i]
+            rates[i] = -g.k3[i] * sa - g.k4[i] * ss
             s3[i] = s
         cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
         tq = cmd.torque_frd_nm

@@ -4,7 +4,7 @@ PX4 takes body rates + collective thrust from the companion and closes its own r
 attitude laws (which output an angular acceleration ``α``, see ``AngularAccelerationCommand``) run
 one level up. The design, per body axis:
 
-**first_order (default).** PX4's rate loop with the vehicle is, to first order,
+PX4's rate loop with the vehicle is, to first order,
 ``ω̇ = (ω_sp − ω)/τ_r``: its P (and D-on-measurement) terms on a rigid body of authority
 ``A`` (rad/s² per unit normalized torque) give ``τ_r = (1 + A·K·D)/(A·K·P)`` (PX4 ``MC_*RATE_K``,
 ``_P``, ``_D``; ``px4_rate_time_constant``) plus the rotor lag. So the law's acceleration is
@@ -17,11 +17,12 @@ defaults on the default vehicle (authority (250, 250, 19.7) rad/s², see ``pid_a
 τ_r = (0.047, 0.047, 0.25) s; the rotor lag (45 ms) and PX4's yaw torque low-pass
 (``MC_YAW_TQ_CUTOFF``) add phase lag, not gain, and are left out of τ_r.
 
-**integrate.** ``ω_cmd ← ω_cmd + α·dt`` (a rate reference PX4 tracks), with anti-windup: ω_cmd
-is kept within ``±integrator_leash_rad_s`` of the measured rate, so a saturated or slow rate loop
-does not wind the reference up. ``reset()`` re-seeds it at the measured rate.
+**Not offered: integrating α** (``ω_cmd ← ω_cmd + α·dt`` with a leash as anti-windup). It was
+built and measured against PX4's rate loop on the default vehicle: the second integrator's phase
+lag gave 34 % overshoot on a 20° step and a 0.9 rad divergence on seed 001's sinusoid (at 10×
+its frequency) where ``first_order`` stays within 0.33°.
 
-Both then clamp to ``rate_max_rad_s`` (PX4 does **not** limit offboard body rates, px4-reference
+The command is then clamped to ``rate_max_rad_s`` (PX4 does **not** limit offboard body rates, px4-reference
 §3.1: the companion must), and a non-finite guard returns the measured rate (zero rate error:
 PX4 holds the current rotation) or zeros if the measurement itself is not finite, with
 ``valid = False``. A law written in Euler rates maps them to body rates first
@@ -55,7 +56,6 @@ def px4_rate_time_constant(rate_p: float, rate_d: float, rate_k: float, authorit
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class RateCommandGains:
-    mode: str = param("first_order", choices=("first_order", "integrate"), doc="ω_cmd = ω + τ_r·α, or the integral of α with a leash")
     time_constant_s: tuple[float, float, float] = param(
         (0.047, 0.047, 0.25), unit="s", lo=0.001, hi=5.0,
         doc="τ_r per axis: PX4 defaults on the default vehicle (px4_rate_time_constant); identify on the vehicle",
@@ -64,19 +64,16 @@ class RateCommandGains:
         (220 * _DEG, 220 * _DEG, 200 * _DEG), unit="rad/s", lo=0.01, hi=31.4,
         doc="body-rate limit (PX4's MC_*RATE_MAX; PX4 does not apply it to offboard rates)",
     )
-    integrator_leash_rad_s: float = param(2.0, unit="rad/s", lo=0.01, hi=20.0, doc="integrate mode: max |ω_cmd − ω|")
 
 
 class RateCommandConverter:
-    """Pure converter; state only in ``integrate`` mode. ``update(state, command, dt_s)``."""
+    """``update(state, command, dt_s) -> BodyRateCommand``; no state but the guard counter."""
 
     def __init__(self, gains: RateCommandGains | None = None) -> None:
         self.gains = gains or RateCommandGains()
-        self._integrate = self.gains.mode == "integrate"
         self.reset()
 
     def reset(self) -> None:
-        self._cmd: list[float] | None = None
         self.guard_count = 0
 
     def update(self, state: AttitudeState, command: AngularAccelerationCommand, dt_s: float) -> BodyRateCommand:
@@ -87,7 +84,6 @@ class RateCommandConverter:
         a_ok = math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2]) and math.isfinite(dt_s)
         if not (w_ok and a_ok):
             self.guard_count += 1
-            self._cmd = None
             hold: Vec3 = (0.0, 0.0, 0.0)
             if w_ok:
                 lim = g.rate_max_rad_s
@@ -97,20 +93,8 @@ class RateCommandConverter:
                     min(max(w[2], -lim[2]), lim[2]),
                 )
             return BodyRateCommand(hold, (False, False, False), valid=False)
-        if self._integrate:
-            if self._cmd is None:
-                self._cmd = [w[0], w[1], w[2]]
-            c = self._cmd
-            leash = g.integrator_leash_rad_s
-            h = dt_s if dt_s > 0.0 else 0.0
-            for i in range(3):
-                v = c[i] + a[i] * h
-                lo, hi = w[i] - leash, w[i] + leash
-                c[i] = lo if v < lo else hi if v > hi else v
-            raw = (c[0], c[1], c[2])
-        else:
-            tr = g.time_constant_s
-            raw = (w[0] + tr[0] * a[0], w[1] + tr[1] * a[1], w[2] + tr[2] * a[2])
+        tr = g.time_constant_s
+        raw = (w[0] + tr[0] * a[0], w[1] + tr[1] * a[1], w[2] + tr[2] * a[2])
         lim = g.rate_max_rad_s
         out = [0.0, 0.0, 0.0]
         sat = [False, False, False]
@@ -121,6 +105,4 @@ class RateCommandConverter:
             elif v < -lim[i]:
                 v, sat[i] = -lim[i], True
             out[i] = v
-        if self._integrate and self._cmd is not None:
-            self._cmd[0], self._cmd[1], self._cmd[2] = out
         return BodyRateCommand((out[0], out[1], out[2]), (sat[0], sat[1], sat[2]), valid=True)

@@ -267,7 +267,10 @@ class HoverThrustEstimator:
     Measurement model ``a_up = g·t_up/t_h − g`` with ``t_up`` the vertical (NED −z) component of the
     normalized thrust sent and ``a_up`` the measured vertical acceleration (positive up). Adaptive
     measurement noise, innovation gate and the recovery bump on persistent rejection as PX4.
-    The glue calls ``update`` only while armed and in the air (PX4 does the same).
+    The glue calls ``update`` only while armed and in the air (PX4 does the same), once per new
+    local-position sample (~50 Hz), not at the control rate: PX4's prediction grows the variance by
+    ``Q·dt²`` per update, so the filter's speed of response depends on the rate it runs at, and
+    PX4's defaults are tuned for its local-position rate.
     """
 
     _NOISE_LEARNING_TC_S = 2.0

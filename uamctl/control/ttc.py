@@ -7,7 +7,7 @@ Per axis on ``ë1 = v + d``, errors from ``uamctl.control.attitude_common``:
 
 homogeneous of degree −1 with weights (3, 2, 1) (control-spec §3; Torres-González et al.); the
 model compensation and torque limits are those of every attitude law
-(``attitude_common.to_torque_command``). Defaults: the same gain set as IOHTC (L = 4 rad/s³), so
+(``attitude_common.to_torque_command``). Defaults: the same gain set as IOHTC (L = 2 rad/s³), so
 the two compare on the same plant with the same gains. ϑ anti-windup as IOHTC.
 """
 
@@ -28,16 +28,17 @@ from uamctl.control.types import (
     AngularAccelerationCommand,
     AttitudeReference,
     AttitudeState,
+    Axis3,
     LawStatus,
 )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TtcGains:
-    k1: float = param(63.0, unit="rad^(2/3)/s²", lo=0.0, hi=1e4, doc="gain of ⌈e1⌋^(1/3)")
-    k2: float = param(30.0, unit="rad^(1/2)/s^(3/2)", lo=0.0, hi=1e4, doc="gain of ⌈e2⌋^(1/2)")
-    k3: float = param(9.2, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on sign(e1)")
-    k4: float = param(4.4, unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on sign(e2)")
+    k1: Axis3 = param((39.7, 39.7, 9.9), unit="rad^(2/3)/s²", lo=0.0, hi=1e4, doc="gain of ⌈e1⌋^(1/3) (roll, pitch, yaw)")
+    k2: Axis3 = param((21.2, 21.2, 7.5), unit="rad^(1/2)/s^(3/2)", lo=0.0, hi=1e4, doc="gain of ⌈e2⌋^(1/2) (roll, pitch, yaw)")
+    k3: Axis3 = param((4.6, 4.6, 0.58), unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on sign(e1) (roll, pitch, yaw)")
+    k4: Axis3 = param((2.2, 2.2, 0.28), unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on sign(e2) (roll, pitch, yaw)")
     integral_limit: float = param(60.0, unit="rad/s²", lo=0.0, hi=1e4, doc="|ϑ| bound")
     plant: AttitudePlant = field(default_factory=AttitudePlant)
 
@@ -68,8 +69,8 @@ class Ttc:
         v = [0.0, 0.0, 0.0]
         rates = [0.0, 0.0, 0.0]
         for i in range(3):
-            v[i] = -g.k1 * sig(e1[i], 1.0 / 3.0) - g.k2 * sig(e2[i], 0.5) + th[i]
-            rates[i] = -g.k3 * sign(e1[i]) - g.k4 * sign(e2[i])
+            v[i] = -g.k1[i] * sig(e1[i], 1.0 / 3.0) - g.k2[i] * sig(e2[i], 0.5) + th[i]
+            rates[i] = -g.k3[i] * sign(e1[i]) - g.k4[i] * sign(e2[i])
         cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
         tq = cmd.torque_frd_nm
         for i in range(3):

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 Vec3 = tuple[float, float, float]
 QuatWxyz = tuple[float, float, float, float]
 Bool3 = tuple[bool, bool, bool]
+Axis3 = tuple[float, float, float]  # a per-axis gain (x, y, z) or (roll, pitch, yaw)
 
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
 FALSE3: Bool3 = (False, False, False)
