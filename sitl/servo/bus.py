@@ -96,6 +96,7 @@ class ServoBus:
         *,
         config: ServoEmulatorConfig | None = None,
         return_delay_tick: int | None = None,
+        baud: int | None = None,
         bench: bool = False,
         initial_rad: ArrayLike | None = None,
     ) -> None:
@@ -104,14 +105,18 @@ class ServoBus:
         self.ids = arm_servo_ids(vehicle)
         table = ct.TABLES[vehicle.servo.model]
         cfg = config or ServoEmulatorConfig.from_vehicle_servo(vehicle.servo)
-        eeprom: dict[str, int] = {"Baud Rate": table.baud_code(vehicle.servo.baud)} if vehicle.servo.baud in table.baud_rates else {}
+        self.baud = vehicle.servo.baud if baud is None else baud
+        """The servos' configured baud (their Baud Rate register) and the bus timing default."""
+        eeprom: dict[str, int] = {"Baud Rate": table.baud_code(self.baud)}
         if return_delay_tick is not None:
             eeprom["Return Delay Time"] = return_delay_tick
+        # By the vehicle file's IDs (for the simulator and fault injection); the bus itself
+        # addresses servos by their live ID register.
         self.devices: dict[int, EmulatedServo] = {
             i: EmulatedServo(i, self.motor, table=table, config=cfg, eeprom=eeprom) for i in self.ids
         }
         self._order = [self.devices[i] for i in self.ids]
-        self.baud = vehicle.servo.baud
+        self._line_baud = self.baud
         self.parser = PacketParser(inter_byte_timeout_s=INTER_BYTE_TIMEOUT_S)
         self.sdk_unstuffed_packets = 0
         """Instruction packets dropped because their body had an unstuffed FF FF FD (the
@@ -164,10 +169,23 @@ class ServoBus:
 
     # ---------------------------------------------------------------- bus side
     def _airtime_s(self, n_bytes: int) -> float:
-        return n_bytes * BITS_PER_BYTE / self.baud
+        return n_bytes * BITS_PER_BYTE / self._line_baud
 
-    def handle_bytes(self, data: bytes, now_s: float) -> list[TimedReply]:
-        """Feed master bytes; the servos' replies with their completion times."""
+    def _find(self, dxl_id: int) -> EmulatedServo | None:
+        """The servo that answers to ``dxl_id`` now (IDs can be rewritten over the bus) and hears
+        the line's baud rate (a servo set to another baud sees only garbage)."""
+        for dev in self._order:
+            if dev.dxl_id == dxl_id and dev.baud == self._line_baud:
+                return dev
+        return None
+
+    def handle_bytes(self, data: bytes, now_s: float, *, line_baud: int | None = None) -> list[TimedReply]:
+        """Feed master bytes; the servos' replies with their completion times.
+
+        ``line_baud``: the master's baud if known (the PTY host reads it from the terminal
+        settings the master's pyserial made); default ``self.baud``.
+        """
+        self._line_baud = self.baud if line_baud is None else line_baud
         self.advance_bench(now_s)
         replies: list[TimedReply] = []
         # A PTY delivers a write at once; on a wire the instruction itself takes its airtime.
@@ -176,7 +194,7 @@ class ServoBus:
             if isinstance(ev, BadFrame):
                 if ev.reason == "stuffing":
                     self.sdk_unstuffed_packets += 1
-                dev = self.devices.get(ev.dxl_id) if ev.reason == "crc" and ev.dxl_id is not None else None
+                dev = self._find(ev.dxl_id) if ev.reason == "crc" and ev.dxl_id is not None else None
                 if dev is not None and dev.status_return_level >= 2:
                     payload = dev.status(ErrorNumber.CRC)
                     t += dev.return_delay_s + self._airtime_s(len(payload))
@@ -193,7 +211,7 @@ class ServoBus:
     def _dispatch(self, pkt: InstructionPacket, now_s: float) -> list[tuple[EmulatedServo, bytes]]:
         inst, params = pkt.instruction, pkt.params
         if pkt.dxl_id != BROADCAST_ID:
-            dev = self.devices.get(pkt.dxl_id)
+            dev = self._find(pkt.dxl_id)
             if dev is None or inst in (Instruction.SYNC_READ, Instruction.SYNC_WRITE, Instruction.BULK_READ,
                                        Instruction.BULK_WRITE, Instruction.FAST_SYNC_READ, Instruction.FAST_BULK_READ):
                 return []
@@ -221,7 +239,7 @@ class ServoBus:
             if length == 0 or len(body) % (length + 1):
                 return []
             for k in range(0, len(body), length + 1):
-                dev = self.devices.get(body[k])
+                dev = self._find(body[k])
                 if dev is not None:
                     dev.touch(now_s)
                     dev.write(addr, body[k + 1:k + 1 + length], now_s)
@@ -238,13 +256,13 @@ class ServoBus:
             if k != len(params):
                 return []
             for i, addr, d in chunks:
-                dev = self.devices.get(i)
+                dev = self._find(i)
                 if dev is not None:
                     dev.touch(now_s)
                     dev.write(addr, d, now_s)
             return []
         out = []
-        for dev in sorted(self._order, key=lambda d: d.dxl_id):
+        for dev in sorted((d for d in self._order if d.baud == self._line_baud), key=lambda d: d.dxl_id):
             reply = dev.handle(inst, params, now_s, broadcast=True)
             if reply is not None:
                 out.append((dev, reply))
@@ -255,7 +273,7 @@ class ServoBus:
         fast_entries: list[tuple[int, int, bytes]] = []
         first: EmulatedServo | None = None
         for i, addr, length in items:
-            dev = self.devices.get(i)
+            dev = self._find(i)
             if dev is None:
                 if fast:
                     break  # the chain stops: the reply is cut short (the master sees a bad frame)

@@ -425,8 +425,8 @@ class EmulatedServo:
     def error_byte(self, number: int = 0) -> int:
         return number | (ALERT_BIT if self.mem[70] else 0)
 
-    def status(self, number: int = 0, params: bytes = b"") -> bytes:
-        return build_status(self.dxl_id, self.error_byte(number), params)
+    def status(self, number: int = 0, params: bytes = b"", *, dxl_id: int | None = None) -> bytes:
+        return build_status(self.dxl_id if dxl_id is None else dxl_id, self.error_byte(number), params)
 
     def touch(self, now_s: float) -> None:
         """An instruction packet for this servo arrived (feeds the Bus Watchdog)."""
@@ -572,8 +572,9 @@ class EmulatedServo:
             reply = self.status() if answer else None
             self._execute(instruction, params, now_s, broadcast)
             return reply
+        addressed_as = self.dxl_id  # a write to ID(7) is answered under the ID it was sent to
         err, data = self._execute(instruction, params, now_s, broadcast)
-        return self.status(err, data) if answer else None
+        return self.status(err, data, dxl_id=addressed_as) if answer else None
 
     def _execute(self, inst: int, params: bytes, now_s: float, broadcast: bool) -> tuple[int, bytes]:
         if inst == Instruction.PING:

@@ -4,7 +4,10 @@ The slave end (``host.path``, or a stable symlink ``link_path`` to it) is what a
 our asyncio transport, the official ``dynamixel_sdk`` ``PortHandler``, or ``uamctl arm``. The host
 reads the master side, timestamps the bytes with its clock, lets the bus answer and writes each
 reply when the bus says it has fully left the servo (Return Delay Time + air time at the bus
-baud); ``honor_timing=False`` writes at once. A PTY has no baud rate: the timing is emulated.
+baud); ``honor_timing=False`` writes at once (use it when the bus clock is a lockstep simulation
+clock that may stall while a wall-clock client waits). A PTY carries no bits, so the timing is
+emulated — but it does carry the master's terminal settings: with ``check_baud`` the host reads
+the baud the master configured and servos set to another baud do not hear it, as on a wire.
 
 Two ways to run it — a daemon thread (``start()``/``stop()``, or ``with host:``), or inside an
 asyncio loop (``await host.serve()``, cancelled to stop). Access to the bus is under ``lock``
@@ -19,6 +22,7 @@ import contextlib
 import heapq
 import os
 import select
+import termios
 import threading
 import time
 import tty
@@ -30,6 +34,13 @@ from numpy.typing import ArrayLike
 
 from .bus import ServoBus, TimedReply
 
+_SPEEDS = {
+    getattr(termios, f"B{b}"): b
+    for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000,
+              1152000, 1500000, 2000000, 2500000, 3000000, 3500000, 4000000)
+    if hasattr(termios, f"B{b}")
+}
+
 
 class PtyServoHost:
     def __init__(
@@ -39,10 +50,12 @@ class PtyServoHost:
         clock: Callable[[], float] = time.monotonic,
         link_path: str | Path | None = None,
         honor_timing: bool = True,
+        check_baud: bool = True,
     ) -> None:
         self.bus = bus
         self.clock = clock
         self.honor_timing = honor_timing
+        self.check_baud = check_baud
         self.lock = threading.Lock()
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
@@ -69,6 +82,13 @@ class PtyServoHost:
         """The path a master should open."""
         return str(self.link_path) if self.link_path is not None else self.slave_path
 
+    def line_baud(self) -> int | None:
+        """The baud rate the master set on the PTY (pyserial's termios settings), if standard."""
+        try:
+            return _SPEEDS.get(termios.tcgetattr(self._master)[5])
+        except termios.error:
+            return None
+
     # --------------------------------------------------------------- physics side (thread-safe)
     def voltages(self, joint_pos_rad: ArrayLike, joint_vel_rad_s: ArrayLike, now_s: float) -> np.ndarray:
         with self.lock:
@@ -86,8 +106,9 @@ class PtyServoHost:
             return
         self.bytes_in += len(data)
         now = self.clock()
+        line_baud = self.line_baud() if self.check_baud else None
         with self.lock:
-            replies: list[TimedReply] = self.bus.handle_bytes(data, now)
+            replies: list[TimedReply] = self.bus.handle_bytes(data, now, line_baud=line_baud)
         for r in replies:
             self._seq += 1
             heapq.heappush(self._pending, (r.at_s if self.honor_timing else now, self._seq, r.data))

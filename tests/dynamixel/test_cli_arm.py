@@ -60,3 +60,10 @@ def test_bad_input_is_explained(host, capsys, tmp_path):
     assert "cannot open the servo bus" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["arm", "scan", "--port", host.path, "--ids", "1,x"])
+
+
+def test_scan_at_the_wrong_baud_finds_nothing(host, capsys):
+    # The PTY host sees the baud our pyserial set; 1 Mbps servos do not hear 57600.
+    assert main(["arm", "scan", "--port", host.path, "--baud", "57600", "--ids", "1,2"]) == 1
+    err = capsys.readouterr().err
+    assert "no answer from servo(s) 1, 2" in err and "baud rate" in err

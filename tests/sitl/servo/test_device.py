@@ -163,9 +163,14 @@ def test_factory_reset_and_reboot():
     assert err(b, p.reboot(2)) == 0
     assert status(b, p.read(2, 65, 1))[0].params == b"\x00"  # RAM back to initial
     assert status(b, p.read(2, 9, 1))[0].params == b"\x00"  # EEPROM kept
-    assert err(b, p.factory_reset(2, p.FactoryResetOption.ALL_BUT_ID)) == 0
+    assert err(b, p.factory_reset(2, p.FactoryResetOption.ALL_BUT_ID_AND_BAUD)) == 0
     assert status(b, p.read(2, 9, 1))[0].params == bytes((250,))
     assert status(b, p.ping(2))[0].dxl_id == 2
+    # "All but ID" also resets the baud to the factory 57600: deaf at 1 Mbps, there at 57600.
+    assert err(b, p.factory_reset(2, p.FactoryResetOption.ALL_BUT_ID)) == 0
+    assert b.handle_bytes(p.ping(2), 0.0) == []
+    (r,) = b.handle_bytes(p.ping(2), 0.0, line_baud=57600)
+    assert p.PacketParser().feed(r.data)[0].dxl_id == 2
     assert err(b, p.write(3, 64, b"\x01")) == 0
     assert err(b, p.factory_reset(3, p.FactoryResetOption.ALL)) == p.ErrorNumber.ACCESS
 
@@ -261,6 +266,14 @@ def test_pwm_mode_voltage_and_torque_off_back_emf():
     assert dev.get("Present PWM") == -442
     assert dev.get("Present Load") == round(1000 * (-442 / 885))
     assert dev.get("Present Input Voltage") == 111
+
+
+def test_id_rewrite_over_the_bus():
+    b = bus()
+    (s,) = status(b, p.write(4, 7, b"\x09"))
+    assert (s.dxl_id, s.error_byte) == (4, 0)  # answered under the ID it was sent to (SDK waits for it)
+    assert b.handle_bytes(p.ping(4), 0.0) == []
+    assert status(b, p.ping(9))[0].params[:2] == (1060).to_bytes(2, "little")
 
 
 def test_reverse_drive_mode_flips_direction():

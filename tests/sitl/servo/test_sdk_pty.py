@@ -25,8 +25,7 @@ VEH = load_vehicle()
 @pytest.fixture(params=[1_000_000, 57_600], ids=["1M", "57600"])
 def sdk(request, tmp_path):
     baud = request.param
-    bus = ServoBus(VEH, bench=True)
-    bus.baud = baud
+    bus = ServoBus(VEH, bench=True, baud=baud)
     host = PtyServoHost(bus, link_path=tmp_path / "ttyDXL").start()
     port = PortHandler(host.path)
     assert port.openPort()
