@@ -140,3 +140,94 @@ def make_sim(vehicle: Vehicle) -> Callable[..., QuadSim]:
         return QuadSim(vehicle, stack, **kw)
 
     return make
+
+
+@dataclass
+class Bench:
+    """The stack alone, at 250 Hz, with a vehicle standing still on the ground (perfect estimate)."""
+
+    stack: Px4Stack
+    t: float = 0.0
+    position_valid: bool = True
+    rc: tuple[float, float, float, float] | None = None   # roll, pitch, yaw, throttle streamed at 50 Hz
+    stream: object | None = None                          # (ocm, setpoint) factory streamed at 20 Hz
+    _next_rc: float = 0.0
+    _next_sp: float = 0.0
+
+    def estimate(self) -> EstimatorOutput:
+        ok = self.position_valid
+        return EstimatorOutput(self.t, self.t, np.zeros(3), np.zeros(3), np.zeros(3), np.array([1.0, 0, 0, 0]),
+                               np.zeros(3), ok, ok, ok, ok, True, 0.0, 47.397742, 8.545594, 488.0)
+
+    def tick(self, seconds: float = 0.004) -> None:
+        from sitl.px4.interface import ManualControl
+
+        end = self.t + seconds - 1e-9
+        while self.t < end:
+            if self.rc is not None and self.t >= self._next_rc:
+                self.stack.on_manual_control(ManualControl(self.t, *self.rc), self.t)
+                self._next_rc = self.t + 0.02
+            if self.stream is not None and self.t >= self._next_sp:
+                ocm, sp = self.stream(self.t)  # type: ignore[operator]
+                self.stack.on_offboard_setpoint(ocm, sp, self.t)
+                self._next_sp = self.t + 0.05
+            self.stack.update(self.t, ImuSample(self.t, np.zeros(3), np.zeros(3)), self.estimate(),
+                              BatteryState(self.t, 16.0, 1.0, 0.9, 10.0))
+            self.t += 0.004
+
+    def command(self, command: int, *params: float, **kw) -> tuple[MavResult, tuple]:
+        p = list(params) + [math.nan] * (7 - len(params))
+        res = self.stack.handle_command(VehicleCommand(command, *p, **kw), self.t)
+        return res.result, res.messages
+
+
+@pytest.fixture
+def make_bench(vehicle: Vehicle) -> Callable[..., Bench]:
+    def make(params: ParamStore | None = None) -> Bench:
+        b = Bench(Px4Stack(params if params is not None else ParamStore(), vehicle))
+        b.tick(0.2)
+        return b
+
+    return make
+
+
+def rates_stream(thrust: float = 0.0) -> Callable[[float], tuple]:
+    from sitl.px4.interface import OffboardControlMode, RatesSetpoint
+
+    def f(t: float) -> tuple:
+        return (OffboardControlMode(t, body_rate=True),
+                RatesSetpoint(t, np.zeros(3), np.array([0.0, 0.0, -thrust])))
+
+    return f
+
+
+def base_mode(st) -> int:
+    """HEARTBEAT base_mode as PX4 derives it (px4-reference §1.4)."""
+    b = 1
+    if st.armed:
+        b |= 128
+    if st.control_manual_enabled:
+        b |= 64
+    if st.control_attitude_enabled:
+        b |= 16
+    if st.control_auto_enabled:
+        b |= 4 | 8 | 16
+    return b
+
+
+def system_status(st) -> int:
+    if st.termination:
+        return 8
+    if st.armed:
+        return 5 if st.failsafe else 4
+    if st.calibrating:
+        return 2
+    return 3 if st.prearm_ok else 0
+
+
+@pytest.fixture
+def h():
+    """Helpers for the test files (conftest functions cannot be imported under importlib mode)."""
+    import types
+
+    return types.SimpleNamespace(rates_stream=rates_stream, base_mode=base_mode, system_status=system_status)
