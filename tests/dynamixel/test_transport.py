@@ -32,8 +32,18 @@ def host():
     h.stop()
 
 
-async def test_transport_ping_read_state_over_pty(host):
-    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+@pytest.mark.parametrize("baud", [1_000_000, 4_000_000])
+async def test_transport_ping_read_state_over_pty(baud):
+    host = PtyServoHost(ServoBus(VEH, bench=True, baud=baud)).start()
+    try:
+        await _ping_read_state(host, baud)
+    finally:
+        host.stop()
+
+
+async def _ping_read_state(host, baud):
+    async with SerialBusTransport(m.BusMaster(m.MasterConfig(baud=baud)), host.path) as t:
+        assert host.line_baud() == baud
         r = await t.ping(1)
         assert (r.model_number, r.firmware_version, r.timed_out) == (1060, 46, False)
         r = await t.ping(11)
@@ -83,6 +93,21 @@ async def test_arm_bus_torque_off_on_hardware_error(host):
         await asyncio.sleep(0.01)
         assert not any(d.torque_enabled for d in host.bus.devices.values())
         assert (await arm.hardware_errors())[3] == ct.HW_OVERHEATING
+
+
+async def test_arm_bus_pwm_mode_sends_model_torques(host):
+    from uamctl.model.servo_motor import torque_to_pwm_tick
+
+    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+        arm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(mode="pwm", watchdog_s=0.0))
+        await arm.setup()
+        devs = host.bus.devices
+        assert [devs[i].get("Operating Mode") for i in (1, 2, 3, 4)] == [16, 16, 16, 3]  # gripper stays in position
+        await arm.command_torques((0.2, -0.5, 0.0), (0.0, 1.0, 0.0))
+        await t.ping(1)  # the sync write has no reply: a ping orders it before we look
+        expect = [torque_to_pwm_tick(arm.motor, 0.2, 0.0), torque_to_pwm_tick(arm.motor, -0.5, 1.0), 0]
+        assert [devs[i].get("Goal PWM") for i in (1, 2, 3)] == expect
+        assert expect[0] == round(0.2 / arm.motor.torque_per_volt_nm_v / 11.1 * 885)
 
 
 async def test_missing_port_is_a_clear_error(tmp_path):

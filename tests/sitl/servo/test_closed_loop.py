@@ -98,3 +98,19 @@ def test_pwm_mode_reaches_no_load_speed():
     b = load_vehicle().servo.motor_damping_nm_s
     i0 = b * MOTOR.gear_ratio * MOTOR.no_load_speed_rad_s / MOTOR.ke_v_s_rad
     np.testing.assert_allclose(dev.current_a, i0, rtol=0.02)
+
+
+def test_velocity_mode_pi_reaches_goal_velocity():
+    m = _model()
+    d = mujoco.MjData(m)
+    dev = EmulatedServo(1, MOTOR)
+    dev.place(0.0)
+    _write(dev, 11, b"\x01", 0.0)
+    _write(dev, 64, b"\x01", 0.0)
+    _write(dev, 104, (100).to_bytes(4, "little"), 0.0)  # 100 x 0.229 rpm = 2.398 rad/s
+    for k in range(int(2.0 / m.opt.timestep)):
+        d.ctrl[0] = dev.step(float(d.qpos[0]), float(d.qvel[0]), k * m.opt.timestep)
+        mujoco.mj_step(m, d)
+    assert d.qvel[0] == pytest.approx(100 * ct.VELOCITY_RAD_S_PER_TICK, rel=0.01)
+    # More than the free-running voltage for that speed is not needed: PI, no overshoot in volts.
+    assert 0.0 < d.ctrl[0] < MOTOR.supply_v
