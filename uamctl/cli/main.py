@@ -21,6 +21,8 @@ COMMANDS: tuple[str, ...] = (
     "uamctl.cli.vehicle",
     "uamctl.cli.study",
     "uamctl.cli.params",
+    "uamctl.cli.log",
+    "uamctl.cli.replay",
     "uamctl.cli.sitl",
     "uamctl.cli.arm",
     "uamctl.cli.armcheck",

@@ -48,7 +48,8 @@ class TlogFile:
     path: str = ""
     file_size: int = 0
     records: list[TlogRecord] = field(default_factory=list)
-    bad_frames: int = 0             # frames that did not decode
+    bad_frames: int = 0             # frames of a known message id that did not decode (CRC, length)
+    unknown_ids: dict[int, int] = field(default_factory=dict)  # frames of ids the dialect lacks
     skipped_bytes: int = 0          # bytes skipped to resynchronise
     resyncs: int = 0
     truncated_tail_bytes: int = 0
@@ -59,6 +60,12 @@ class TlogFile:
         for r in self.records:
             if r.message is not None and (not want or r.message.get_type() in want):
                 yield r.timestamp_us, r.message
+
+
+def _message_id(frame: bytes) -> int:
+    if frame[0] == 0xFE:
+        return frame[5]
+    return frame[7] | (frame[8] << 8) | (frame[9] << 16)
 
 
 def _plausible(buf: bytes, pos: int, prev_ts: int | None) -> bool:
@@ -95,8 +102,10 @@ def read_tlog(source: str | os.PathLike[str] | BinaryIO | bytes) -> TlogFile:
     pos = 0
     n = len(buf)
     prev_ts: int | None = None
+    failed: dict[int, int] = {}
+    decoded_ids: set[int] = set()
     while pos < n:
-        if pos + 9 > n:
+        if pos + 11 > n:   # too short for a timestamp and a frame header: a cut record
             out.truncated_tail_bytes = n - pos
             break
         ts = _TS.unpack_from(buf, pos)[0]
@@ -117,12 +126,20 @@ def read_tlog(source: str | os.PathLike[str] | BinaryIO | bytes) -> TlogFile:
         msgs = codec.decode(frame)
         if len(msgs) == 1:
             out.records.append(TlogRecord(ts, frame, msgs[0]))
+            decoded_ids.add(msgs[0].get_msgId())
         else:
-            out.bad_frames += 1
+            mid = _message_id(frame)
+            failed[mid] = failed.get(mid, 0) + 1
             out.records.append(TlogRecord(ts, frame, None))
             codec = MavCodec(255, 190)  # drop any partial frame the codec kept
         prev_ts = ts
         pos = end
+    # an id that never decoded is one the dialect does not define; otherwise the frame was damaged
+    for mid, count in failed.items():
+        if mid in decoded_ids:
+            out.bad_frames += count
+        else:
+            out.unknown_ids[mid] = count
     if not out.records and n:
         raise ValueError(f"{path or 'input'}: no MAVLink telemetry record found ({n} bytes); is this a .tlog?")
     if out.truncated_tail_bytes:

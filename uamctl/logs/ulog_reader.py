@@ -97,7 +97,7 @@ class TopicData:
     def vector(self, prefix: str, n: int) -> np.ndarray | None:
         """Columns ``prefix[0..n-1]`` (or ``prefix`` for n == 1) as a float (N, n) array, if all exist."""
         names = [prefix] if n == 1 and prefix in self.data else [f"{prefix}[{i}]" for i in range(n)]
-        if not all(k in self.data for k in names):
+        if not names or not all(k in self.data for k in names):
             return None
         return np.column_stack([self.data[k].astype(np.float64) for k in names])
 

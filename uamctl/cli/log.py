@@ -1,0 +1,79 @@
+"""``uamctl log info LOG`` and ``uamctl log export LOG --csv DIR`` (ULog or MAVLink tlog)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("log", help="what is in a flight log (ULog or tlog); export it to CSV")
+    lsub = p.add_subparsers(dest="log_action", metavar="ACTION", required=True)
+    info = lsub.add_parser("info", help="duration, topics and rates, modes flown, dropouts, damage")
+    info.add_argument("log", help="a .ulg or .tlog file")
+    info.add_argument("--messages", action="store_true", help="also print the logged text messages")
+    exp = lsub.add_parser("export", help="one CSV per topic (ULog) or message type (tlog)")
+    exp.add_argument("log", help="a .ulg or .tlog file")
+    exp.add_argument("--csv", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from uamctl.logs.info import export_csv, load_log, summarize
+    from uamctl.logs.ulog_reader import ULogFormatError
+
+    try:
+        log = load_log(args.log)
+    except (ULogFormatError, ValueError) as exc:
+        print(f"uamctl log: error: {exc}", file=sys.stderr)
+        return 2
+    if args.log_action == "export":
+        try:
+            files = export_csv(log, args.csv)
+        except OSError as exc:
+            print(f"uamctl log: error: cannot write to {args.csv}: {exc.strerror}", file=sys.stderr)
+            return 2
+        print(f"wrote {len(files)} CSV files to {args.csv}")
+        return 0
+    s = summarize(log)
+    out = sys.stdout
+    print(f"{s.path}: {s.kind}, {s.file_size} bytes, {s.duration_s:.1f} s", file=out)
+    for key in ("sys_name", "ver_hw", "ver_sw", "ver_sw_release"):
+        if key in s.info:
+            print(f"  {key}: {s.info[key]}", file=out)
+    if s.kind == "ulog":
+        print(f"  parameters: {s.parameters}", file=out)
+    modes, notes = _modes(args.log)
+    if modes:
+        print("modes flown:", file=out)
+        for start, end, name, armed in modes:
+            state = "" if armed is None else (" armed" if armed else " disarmed")
+            end_txt = f"{end:7.1f}" if math.isfinite(end) else "    end"
+            print(f"  {start:7.1f} – {end_txt} s  {name}{state}", file=out)
+    print(f"{'topic' if s.kind == 'ulog' else 'message (sys/comp)'}:{'':<38} count    rate", file=out)
+    for t in s.topics:
+        print(f"  {t.name:<46} {t.count:6d} {t.rate_hz:7.1f} Hz", file=out)
+    gaps = [n for n in notes if "dropout" in n or "jumped" in n or "stray" in n or "back in time" in n]
+    if gaps:
+        print("data gaps and timestamp problems:", file=out)
+        for n in gaps:
+            print(f"  {n}", file=out)
+    print("damage: " + ("none" if not s.damage else ""), file=out)
+    for d in s.damage:
+        print(f"  {d}", file=out)
+    if args.messages and s.strings:
+        print("messages:", file=out)
+        for line in s.strings:
+            print(f"  {line}", file=out)
+    return 0
+
+
+def _modes(path: str) -> tuple[list[tuple[float, float, str, bool | None]], list[str]]:
+    from uamctl.replay.pipeline import ReplayError, load_flight
+
+    try:
+        f = load_flight(path)
+    except ReplayError:
+        return [], []
+    return [(m.start_s, m.end_s, m.name, m.armed) for m in f.modes], f.notes

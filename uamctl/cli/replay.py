@@ -1,0 +1,103 @@
+"""``uamctl replay LOG [--law NAME ...] [--out DIR] [--json FILE] [--sitl]``.
+
+Extracts the flown state, setpoints and modes from a PX4 ULog, a uamctl ULog or a MAVLink tlog
+(PX4 or ArduPilot), runs the chosen laws open loop over the logged states, prints tracking and
+effort metrics, and writes PNG plots (--out) and the full result as JSON (--json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("replay", help="replay a flight log: tracking metrics, laws open loop, plots",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", help="a .ulg (PX4 or uamctl) or .tlog (PX4 or ArduPilot) file")
+    p.add_argument("--law", action="append", default=None, metavar="NAME",
+                   help="law to replay (repeatable): gftsmc, ftsmc, smc, iohtc, ttc, bsc, ibssmc, pid "
+                        "(both kinds), or position:NAME / attitude:NAME; default gftsmc and iohtc; 'none' for no law")
+    p.add_argument("--out", metavar="DIR", help="write PNG plots here")
+    p.add_argument("--json", metavar="FILE", help="write the full result as JSON")
+    p.add_argument("--sitl", action="store_true", help="re-fly the logged reference in the SITL (not available yet)")
+    p.set_defaults(func=run)
+
+
+def _fmt(x: object, scale: float = 1.0, digits: int = 3) -> str:
+    if not isinstance(x, (int, float)) or not math.isfinite(x):
+        return "–"
+    return f"{x * scale:.{digits}f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from uamctl.config.schema import ConfigError
+    from uamctl.replay.pipeline import ReplayError, load_flight, replay, resolve_laws, write_json
+
+    if args.sitl:
+        print("uamctl replay: --sitl is not implemented yet: re-flying a logged reference needs the SITL "
+              "runtime's scripted-reference entry point; run without --sitl for the open-loop replay", file=sys.stderr)
+        return 2
+    names = args.law if args.law is not None else ["gftsmc", "iohtc"]
+    try:
+        laws = [] if names == ["none"] else resolve_laws(names)
+    except ConfigError as exc:
+        print(f"uamctl replay: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        flight = load_flight(args.log)
+    except ReplayError as exc:
+        print(f"uamctl replay: error: {exc}", file=sys.stderr)
+        return 2
+    result = replay(flight, laws)
+    d = result.to_dict()
+    out = sys.stdout
+    print(f"{flight.path}: {flight.source}, {flight.autopilot or 'unknown autopilot'}, {flight.duration_s:.1f} s", file=out)
+    if flight.modes:
+        print("modes: " + " → ".join(f"{m.name}@{m.start_s:.1f}s" for m in flight.modes), file=out)
+    for note in d["notes"]:
+        print(f"note: {note}", file=out)
+    pos = d["tracking"].get("position_m")
+    if pos:
+        print("position tracking (flown − setpoint), m:        RMS      IAE       ISE      ITAE     peak", file=out)
+        for axis in ("x", "y", "z", "norm"):
+            a = pos.get(axis)
+            if a:
+                print(f"  {axis:<5} {_fmt(a['rms']):>40} {_fmt(a['iae']):>8} {_fmt(a['ise']):>9} {_fmt(a['itae'], digits=1):>9} {_fmt(a['peak_abs']):>8}", file=out)
+    att = d["tracking"].get("attitude_rad")
+    if att:
+        print("attitude tracking (rotation vector), deg:        RMS   IAE·deg   peak", file=out)
+        for axis in ("roll", "pitch", "yaw", "angle"):
+            a = att.get(axis)
+            if a:
+                print(f"  {axis:<5} {_fmt(a['rms'], 57.29578, 2):>40} {_fmt(a['iae'], 57.29578, 1):>9} {_fmt(a['peak_abs'], 57.29578, 1):>6}", file=out)
+    for s in d["laws"]:
+        line = f"law {s['kind']}:{s['law']}: {s['samples']} samples, {s['resets']} resets"
+        if s.get("saturation_fraction") is not None:
+            line += f", saturated {100 * s['saturation_fraction']:.1f} %"
+        if s.get("effort"):
+            line += f", IADU {' / '.join(_fmt(v, digits=1) for v in s['effort']['iadu'])}"
+            line += f", peak {' / '.join(_fmt(v, digits=2) for v in s['effort']['peak_abs'])} {s['command_unit'].split()[0]}"
+        if s.get("rms_difference_vs_measured"):
+            line += f", RMS vs measured {' / '.join(_fmt(v, digits=2) for v in s['rms_difference_vs_measured'])}"
+        print(line, file=out)
+        for n in s["notes"]:
+            print(f"  note: {n}", file=out)
+    if args.json:
+        try:
+            write_json(result, args.json)
+        except OSError as exc:
+            print(f"uamctl replay: error: cannot write {args.json}: {exc.strerror}", file=sys.stderr)
+            return 2
+        print(f"wrote {args.json}", file=out)
+    if args.out:
+        from uamctl.replay.plots import write_plots
+
+        try:
+            files = write_plots(result, args.out)
+        except OSError as exc:
+            print(f"uamctl replay: error: cannot write plots to {args.out}: {exc.strerror}", file=sys.stderr)
+            return 2
+        print(f"wrote {len(files)} plots to {args.out}", file=out)
+    return 0
