@@ -1,0 +1,233 @@
+"""Companion control-loop benchmark: per-cycle compute, loop jitter, deadline misses.
+
+Prints one JSON object per line: {"case", "metric", "value", "unit"}.
+
+1. compute: one full cycle of the flight core in the mission phase — decode this cycle's
+   telemetry frames (ATTITUDE_QUATERNION, HIGHRES_IMU, LOCAL_POSITION_NED at their rates) →
+   fusion → GFTSMC → thrust conversion → IOHTC → rate command → SET_ATTITUDE_TARGET encode —
+   measured in lockstep against the PX4 stand-in (tests/flight/sim_px4.py), p50/p99 µs. Baseline
+   in the same run: the PX4-position path (same decode + fusion, position setpoint encode).
+2. loop: the real asyncio runner at 250 Hz flying a hover over UDP against the stand-in running
+   in a separate process, for --minutes; jitter p50/p99, compute p50/p99, deadline misses/min.
+3. mavsdk: MAVSDK-Python's offboard.set_attitude_rate call-to-socket latency and the highest
+   sustained call rate against the same stand-in, and the ratio to uamctl's encode+send path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests" / "flight"))
+
+
+def emit(case: str, metric: str, value: float, unit: str) -> None:
+    print(json.dumps({"case": case, "metric": metric, "value": round(float(value), 3), "unit": unit}), flush=True)
+
+
+def compute_case(mode: str, seconds: float) -> np.ndarray:
+    from sim_px4 import SimPx4
+
+    from uamctl.app_config import FlightConfig
+    from uamctl.flight.control import LawController
+    from uamctl.flight.core import FlightCore
+    from uamctl.flight.manager import State
+    from uamctl.flight.missions import hover
+    from uamctl.link.config import DEFAULT_STREAMS
+    from uamctl.model.vehicle import load_vehicle
+
+    cfg = FlightConfig()
+    cfg = replace(cfg, link=replace(cfg.link, streams=DEFAULT_STREAMS),
+                  control=replace(cfg.control, mode="laws" if mode == "laws" else "px4_position"))
+    ctl = LawController("gftsmc", "iohtc", load_vehicle()) if mode == "laws" else None
+    core = FlightCore(cfg, hover(2.0, seconds + 5.0), ctl, 0.0)
+    sim = SimPx4()
+    dt = 1 / 250
+    samples = []
+    while sim.t < 15.0 + seconds and not core.manager.terminal:
+        sim.step(dt)
+        t = sim.t
+        frames = sim.outgoing()
+        c0 = time.perf_counter()
+        for f in frames:
+            core.receive_data(f, t)
+        core.tick(t)
+        out = core.data_to_send()
+        c1 = time.perf_counter()
+        if core.manager.state is State.MISSION:
+            samples.append(c1 - c0)
+        if t >= core.next_deadline():
+            core.handle_timer(t)
+            out += core.data_to_send()
+        for f in sim.receive(out):
+            core.receive_data(f, t)
+    return np.array(samples)
+
+
+STANDIN_SERVER = r"""
+import asyncio, sys
+sys.path.insert(0, sys.argv[2])
+from sim_px4 import SimPx4
+
+class S(asyncio.DatagramProtocol):
+    def __init__(s, sim): s.sim, s.peer, s.tr = sim, None, None
+    def connection_made(s, tr): s.tr = tr
+    def datagram_received(s, d, a):
+        s.peer = a
+        for f in s.sim.receive([d]): s.tr.sendto(f, a)
+
+async def main():
+    loop = asyncio.get_running_loop(); sim = SimPx4()
+    tr, srv = await loop.create_datagram_endpoint(lambda: S(sim), local_addr=("127.0.0.1", int(sys.argv[1])))
+    t0 = loop.time()
+    while True:
+        await asyncio.sleep(0.004)
+        while sim.t < loop.time() - t0: sim.step(0.004)
+        if srv.peer is not None:
+            for f in sim.outgoing(): tr.sendto(f, srv.peer)
+asyncio.run(main())
+"""
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_standin(port: int) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", STANDIN_SERVER, str(port), str(ROOT / "tests" / "flight")])
+
+
+def loop_case(minutes: float) -> None:
+    from uamctl.app_config import FlightConfig
+    from uamctl.flight.control import LawController
+    from uamctl.flight.missions import hover
+    from uamctl.flight.runner import fly, run_loop
+    from uamctl.link.config import DEFAULT_STREAMS
+    from uamctl.model.vehicle import load_vehicle
+
+    port = free_port()
+    proc = start_standin(port)
+    try:
+        cfg = FlightConfig()
+        cfg = replace(cfg, link=replace(cfg.link, connect=f"udpout://127.0.0.1:{port}", streams=DEFAULT_STREAMS),
+                      control=replace(cfg.control, rate_hz=250.0))
+        result = run_loop(fly(cfg, hover(2.0, minutes * 60.0), LawController("gftsmc", "iohtc", load_vehicle()),
+                              handle_signals=False))
+    finally:
+        proc.terminate()
+        proc.wait()
+    t = result.timing
+    case = "companion_loop_250hz_udp_standin"
+    emit(case, "flight_success", 1.0 if result.success else 0.0, "bool")
+    emit(case, "ticks", t.ticks, "count")
+    emit(case, "jitter_p50", t.jitter_p50_s * 1e6, "us")
+    emit(case, "jitter_p99", t.jitter_p99_s * 1e6, "us")
+    emit(case, "jitter_max", t.jitter_max_s * 1e6, "us")
+    emit(case, "period_deviation_p99", t.period_p99_dev_s * 1e6, "us")
+    emit(case, "compute_p50", t.compute_p50_s * 1e6, "us")
+    emit(case, "compute_p99", t.compute_p99_s * 1e6, "us")
+    emit(case, "deadline_misses", t.deadline_misses, "count")
+    emit(case, "deadline_misses_per_minute", t.misses_per_minute, "1/min")
+    emit(case, "run_time", t.run_time_s, "s")
+
+
+def uamctl_send_case(n: int) -> float:
+    """uamctl's setpoint path: encode_checked SET_ATTITUDE_TARGET + sendto, per call (µs)."""
+    from uamctl.link.client import MavlinkClient
+    from uamctl.link.config import LinkConfig
+
+    client = MavlinkClient(LinkConfig(streams=()), 0.0)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink.bind(("127.0.0.1", 0))
+    sock.connect(sink.getsockname())
+    sock.setblocking(False)
+    lat = []
+    for k in range(n):
+        c0 = time.perf_counter()
+        sock.send(client.attitude_rate_frame(k * 0.004, (0.1, -0.1, 0.05), 0.5))
+        lat.append(time.perf_counter() - c0)
+        if k % 64 == 0:
+            try:
+                while True:
+                    sink.recv(4096)
+            except BlockingIOError:
+                pass
+        sink.setblocking(False)
+    sock.close()
+    sink.close()
+    return float(np.percentile(lat, 50) * 1e6)
+
+
+async def mavsdk_case(seconds: float) -> tuple[float, float] | None:
+    try:
+        from mavsdk import System
+        from mavsdk.offboard import AttitudeRate
+    except ImportError:
+        return None
+    port = free_port()
+    proc = start_standin(port)
+    try:
+        drone = System()
+        await drone.connect(system_address=f"udpout://127.0.0.1:{port}")
+        async def wait_connected() -> None:
+            async for st in drone.core.connection_state():
+                if st.is_connected:
+                    return
+        await asyncio.wait_for(wait_connected(), 20.0)
+        sp = AttitudeRate(5.0, -5.0, 2.0, 0.5)
+        await drone.offboard.set_attitude_rate(sp)
+        lat = []
+        t_end = time.perf_counter() + seconds
+        while time.perf_counter() < t_end:
+            c0 = time.perf_counter()
+            await drone.offboard.set_attitude_rate(sp)
+            lat.append(time.perf_counter() - c0)
+        return float(np.percentile(lat, 50) * 1e6), len(lat) / seconds
+    except (TimeoutError, OSError) as exc:
+        print(f"# mavsdk case skipped: {exc!r}", file=sys.stderr)
+        return None
+    finally:
+        proc.terminate()
+        proc.wait()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=0.5, help="length of the real-time loop flight (goal: 5)")
+    args = ap.parse_args()
+    laws = compute_case("laws", 20.0)
+    base = compute_case("px4_position", 20.0)
+    emit("companion_cycle_gftsmc_iohtc", "compute_p50", np.percentile(laws, 50) * 1e6, "us")
+    emit("companion_cycle_gftsmc_iohtc", "compute_p99", np.percentile(laws, 99) * 1e6, "us")
+    emit("companion_cycle_px4_position_baseline", "compute_p50", np.percentile(base, 50) * 1e6, "us")
+    emit("companion_cycle_px4_position_baseline", "compute_p99", np.percentile(base, 99) * 1e6, "us")
+    emit("companion_cycle_gftsmc_iohtc", "ratio_p50_vs_px4_position", np.percentile(laws, 50) / np.percentile(base, 50), "x")
+    loop_case(args.minutes)
+    ours = uamctl_send_case(20000)
+    emit("uamctl_set_attitude_target", "call_to_socket_p50", ours, "us")
+    emit("uamctl_set_attitude_target", "max_rate", 1e6 / ours, "Hz")
+    m = asyncio.run(mavsdk_case(5.0))
+    if m is not None:
+        emit("mavsdk_offboard_set_attitude_rate", "call_to_socket_p50", m[0], "us")
+        emit("mavsdk_offboard_set_attitude_rate", "max_sustained_rate", m[1], "Hz")
+        emit("uamctl_vs_mavsdk", "latency_ratio", m[0] / ours, "x")
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONHASHSEED", "0")
+    sys.exit(main())
