@@ -22,6 +22,7 @@ from uamctl.estimation.kalman import KalmanVelocity
 from uamctl.estimation.levant import LevantDifferentiator
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.dynamics import ArmDynamics, UamDynamics
+from uamctl.model.feedforward import ArmFeedForwardModel
 from uamctl.model.vehicle import load_vehicle
 
 N_CALLS = 3000
@@ -68,6 +69,10 @@ def main() -> None:
     results["model/arm_C (Christoffel, complex step)"] = measure(lambda i: arm_dyn.coriolis_matrix(qs[i % k], vs[i % k]), 1000)
     results["model/arm_g"] = measure(lambda i: arm_dyn.gravity_vector(qs[i % k]))
     results["model/reaction_wrench (Newton-Euler)"] = measure(lambda i: arm_dyn.reaction_wrench(qs[i % k], vs[i % k], acc[i % k]))
+    ff = ArmFeedForwardModel(vehicle)
+    quat = (0.99, 0.05, -0.08, 0.1)
+    results["model/flight_feedforward (disturbance accel + torque)"] = measure(
+        lambda i: ff.evaluate(qs[i % k], vs[i % k], acc[i % k], quat, (0.1, -0.2, 0.05)))
     results["model/uam_M"] = measure(lambda i: uam.mass_matrix(xis[i % k]), 1000)
     results["model/uam_C (Christoffel, complex step)"] = measure(lambda i: uam.coriolis_matrix(xis[i % k], xids[i % k]), 300)
     results["model/uam_G"] = measure(lambda i: uam.gravity_vector(xis[i % k]), 1000)

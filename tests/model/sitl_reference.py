@@ -81,13 +81,30 @@ def mujoco_inertials_as_model(model, vehicle) -> UamDynamics:
         return RigidBodyInertia(float(model.body_mass[body]), com, inertia)
 
     geom = ArmGeometry.from_vehicle(vehicle)
-    links = []
     link_names = [f"link_{lk.name}" for lk in vehicle.arm.links]
-    for name in link_names:
-        links.append(inertial_in(name, bid[name]))
-    for extra in ("wrist", "gripper_drive", "finger_left", "finger_right"):
-        links[-1] = links[-1].merged(inertial_in(link_names[-1], bid[extra]))
-    base = inertial_in("vehicle", bid["vehicle"]).merged(inertial_in("vehicle", bid["landing_gear"]))
+    link_ids = [bid[n] for n in link_names]
+
+    def owner(body: int) -> str:
+        """The rigid part a body belongs to with the gripper at rest: a link or the vehicle."""
+        b = body
+        while b != 0:
+            if b in link_ids:
+                return model.body(b).name
+            b = model.body_parentid[b]
+        return "vehicle"
+
+    links = [inertial_in(n, bid[n]) for n in link_names]
+    base = inertial_in("vehicle", bid["vehicle"])
+    for b in range(1, model.nbody):
+        name = model.body(b).name
+        if name in link_names or name == "vehicle":
+            continue
+        o = owner(b)
+        part = inertial_in(o, b)
+        if o == "vehicle":
+            base = base.merged(part)
+        else:
+            links[link_names.index(o)] = links[link_names.index(o)].merged(part)
     geom = ArmGeometry(geom.mount_frd_m, geom.joint_kinds, geom.link_lengths_m, tuple(links), geom.tcp_link_m,
                        geom.lower_rad, geom.upper_rad, geom.damping_nm_s)
     armature = np.array([model.dof_armature[_dof(model, f"joint{k + 1}")] for k in range(3)])

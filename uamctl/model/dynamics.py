@@ -442,7 +442,7 @@ class ArmDynamics:
         subtracts: it includes the arm's weight (set ``gravity_frd_m_s2=(0, 0, 0)`` for the
         purely dynamic part).
         """
-        _tau, force, torque = self._rnea(
+        _tau, force, torque, _mc = self._rnea(
             q_rad, qd_rad_s, qdd_rad_s2, gravity_frd_m_s2,
             omega_frd_rad_s, alpha_frd_rad_s2, accel_frd_m_s2,
         )
@@ -457,9 +457,9 @@ class ArmDynamics:
         omega0: ArrayLike = (0.0, 0.0, 0.0),
         alpha0: ArrayLike = (0.0, 0.0, 0.0),
         accel0: ArrayLike = (0.0, 0.0, 0.0),
-    ) -> tuple[F64, F64, F64]:
-        """Newton-Euler in body axes. Returns joint torques and the wrench the body exerts on the
-        arm (force, torque about the body origin).
+    ) -> tuple[F64, F64, F64, Vec3]:
+        """Newton-Euler in body axes. Returns joint torques, the wrench the body exerts on the
+        arm (force, torque about the body origin) and the arm's first mass moment ``Σ m_i c_i``.
 
         Plain float arithmetic on 3-tuples: for 3-vectors numpy's per-call overhead costs more
         than the arithmetic (this runs in the flight loop as the arm feed-forward).
@@ -514,7 +514,10 @@ class ArmDynamics:
             zk = axes[k]
             tau[k] = zk[0] * n_k[0] + zk[1] * n_k[1] + zk[2] * n_k[2] + self.armature_kg_m2[k] * qdd[k]
         torque = _add(n_next, _cross(origins[0], f_next))
-        return tau, np.array(f_next), np.array(torque)
+        mc = (0.0, 0.0, 0.0)
+        for k in range(n):
+            mc = _add(mc, _scale(_add(origins[k], coms[k]), self._mass_list[k]))
+        return tau, np.array(f_next), np.array(torque), mc
 
 
 Vec3 = tuple[float, float, float]
