@@ -89,7 +89,7 @@ async def test_arm_bus_torque_off_on_hardware_error(host):
             host.bus.devices[3].inject_hardware_error(ct.HW_OVERHEATING)
         state = await arm.cycle((0.0, 1.45, -2.4))
         assert state.alert_ids == (3,)
-        assert arm.fault == "hardware error on servo(s) 3"
+        assert arm.fault == "hardware error on servo(s) 3 (3: overheating)"
         await asyncio.sleep(0.01)
         assert not any(d.torque_enabled for d in host.bus.devices.values())
         assert (await arm.hardware_errors())[3] == ct.HW_OVERHEATING

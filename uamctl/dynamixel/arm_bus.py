@@ -253,14 +253,17 @@ class ArmBus:
         state = await self.read_state()
         reason = self.supervisor.check(state)
         if reason is not None and self.fault is None:
-            self.fault = reason
             await self.torque_off()
+            if state.alert_ids:
+                bits = await self.hardware_errors(state.alert_ids)
+                reason += " (" + "; ".join(f"{i}: {ct.describe_hardware_error(b)}" for i, b in bits.items()) + ")"
+            self.fault = reason
         return state
 
-    async def hardware_errors(self) -> dict[int, int]:
-        """Hardware Error Status(70) of every servo that answers."""
+    async def hardware_errors(self, ids: Sequence[int] | None = None) -> dict[int, int]:
+        """Hardware Error Status(70) of every servo (or of ``ids``) that answers."""
         out: dict[int, int] = {}
-        for i in self.geometry.all_ids:
+        for i in self.geometry.all_ids if ids is None else ids:
             r = await self.client.read(i, self.table["Hardware Error Status"].address, 1)
             if r.data is not None:
                 out[i] = r.data[0]
