@@ -59,3 +59,82 @@ def fake_stack_cls():
 @pytest.fixture
 def ideal_sensors():
     return IdealSensors()
+
+
+# ---------------------------------------------------------------------- a real `uamctl sitl`
+import os  # noqa: E402
+import re  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+
+REPO = pathlib.Path(__file__).resolve().parents[3]
+UAMCTL = [sys.executable, "-m", "uamctl"]
+
+
+@dataclass
+class SitlProcess:
+    proc: subprocess.Popen
+    api_port: int
+    gcs_port: int
+    control: tuple[str, int]
+    lines: list[str]
+
+    def stop(self) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+    def control_cmd(self, **cmd) -> dict:
+        import json
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.settimeout(5.0)
+        try:
+            s.sendto(json.dumps(cmd).encode(), self.control)
+            return json.loads(s.recvfrom(65535)[0])
+        finally:
+            s.close()
+
+
+def start_sitl(*extra: str, speed: float = 1.0, timeout_s: float = 30.0) -> SitlProcess:
+    api, gcs = free_udp_port(), free_udp_port()
+    args = [*UAMCTL, "sitl", "--api-port", str(api), "--api-local-port", "0", "--gcs-port", str(gcs),
+            "--gcs-local-port", "0", "--speed", str(speed), *extra]
+    proc = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    control = None
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line.rstrip())
+        m = re.search(r"control: json udp ([\d.]+):(\d+)", line)
+        if m:
+            control = (m.group(1), int(m.group(2)))
+            break
+    if control is None:
+        proc.kill()
+        out = "\n".join(lines) + (proc.stdout.read() or "")
+        raise RuntimeError(f"uamctl sitl did not start:\n{out}")
+    return SitlProcess(proc, api, gcs, control, lines)
+
+
+@pytest.fixture
+def sitl():
+    started: list[SitlProcess] = []
+
+    def _start(*extra: str, speed: float = 1.0) -> SitlProcess:
+        p = start_sitl(*extra, speed=speed)
+        started.append(p)
+        return p
+    yield _start
+    for p in started:
+        p.stop()
