@@ -495,10 +495,13 @@ class ArmDynamics:
             w = _add(w, _scale(z, qd[k]))
             rc = _matvec(rot, self._com_tuples[k])
             a_c = _add(a_o, _add(_cross(al, rc), _cross(w, _cross(w, rc))))
-            inertia = _mul(_mul(rot, self._inertia_tuples[k]), _transpose(rot))
-            iw = _matvec(inertia, w)
+            # I α + ω × I ω, evaluated in the link's own axes (two mat-vecs, not two mat-mats).
+            rt = _transpose(rot)
+            inertia = self._inertia_tuples[k]
+            w_l = _matvec(rt, w)
+            moment_l = _add(_matvec(inertia, _matvec(rt, al)), _cross(w_l, _matvec(inertia, w_l)))
             forces.append(_scale(a_c, self._mass_list[k]))
-            moments.append(_add(_matvec(inertia, al), _cross(w, iw)))
+            moments.append(_matvec(rot, moment_l))
             origins.append(o)
             axes.append(z)
             coms.append(rc)

@@ -25,12 +25,24 @@ One Newton-Euler pass (``a``/``g`` enter linearly and are added in closed form).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uamctl.model.dynamics import ArmDynamics, BaseInertia
+from uamctl.model.dynamics import (
+    ArmDynamics,
+    BaseInertia,
+    Mat3,
+    Vec3,
+    _add,
+    _cross,
+    _matvec,
+    _scale,
+    _sub,
+    _transpose,
+)
 from uamctl.model.vehicle import GRAVITY_M_S2, Vehicle
 
 F64 = NDArray[np.float64]
@@ -38,18 +50,13 @@ F64 = NDArray[np.float64]
 
 def quat_to_rotation(q_wxyz: ArrayLike) -> F64:
     """Unit quaternion (w, x, y, z), body → NED, to the rotation matrix (normalised first)."""
-    w, x, y, z = np.asarray(q_wxyz, dtype=float) / np.linalg.norm(q_wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(_quat_rows(q_wxyz))
 
 
 @dataclass(frozen=True, slots=True, eq=False)
 class ArmFeedForward:
-    disturbance_acceleration_ned_m_s2: tuple[float, float, float]
-    disturbance_torque_frd_nm: tuple[float, float, float]
+    disturbance_acceleration_ned_m_s2: Vec3
+    disturbance_torque_frd_nm: Vec3
     reaction_force_frd_n: F64
     """Full arm reaction force on the body (weight included), FRD."""
     reaction_torque_frd_nm: F64
@@ -65,7 +72,8 @@ class ArmFeedForwardModel:
         self.arm_mass_kg = self.arm.geometry.mass_kg
         self.total_mass_kg = self.base.mass_kg + self.arm_mass_kg
         self._g = np.array([0.0, 0.0, GRAVITY_M_S2])
-        self._base_moment = self.base.mass_kg * self.base.com_frd_m
+        self._base_moment_t = _vec(self.base.mass_kg * self.base.com_frd_m)
+        self._cb = _vec(self.base.com_frd_m)
         self._vehicle = vehicle
         self.payload_kg = payload_kg
 
@@ -83,28 +91,48 @@ class ArmFeedForwardModel:
         accel_ned_m_s2: ArrayLike = (0.0, 0.0, 0.0),
     ) -> ArmFeedForward:
         """``accel_ned_m_s2``: the body origin's acceleration (the commanded one is fine)."""
-        r = quat_to_rotation(q_wxyz)
+        # Plain float arithmetic on 3-tuples (numpy's per-call cost dominates at this size).
+        r = _quat_rows(q_wxyz)
         zero = (0.0, 0.0, 0.0)
-        _tau, f_body_on_arm, n_body_on_arm, mc = self.arm._rnea(
-            q_rad, qd_rad_s, qdd_rad_s2, zero, omega_frd_rad_s, alpha_frd_rad_s2, zero
-        )
+        w = _vec(omega_frd_rad_s)
+        al = _vec(alpha_frd_rad_s2)
+        _tau, f_body_on_arm, n_body_on_arm, mc = self.arm._rnea(q_rad, qd_rad_s, qdd_rad_s2, zero, w, al, zero)
+        f_arm_dyn = (-float(f_body_on_arm[0]), -float(f_body_on_arm[1]), -float(f_body_on_arm[2]))
+        n_dyn = (-float(n_body_on_arm[0]), -float(n_body_on_arm[1]), -float(n_body_on_arm[2]))
         # The airframe's own CoM (landing gear) is off the origin: its centripetal and tangential
         # acceleration is a disturbance to a law that puts the mass at the origin, too.
-        w = np.asarray(omega_frd_rad_s, dtype=float)
-        al = np.asarray(alpha_frd_rad_s2, dtype=float)
-        cb = self.base.com_frd_m
-        f_base = -self.base.mass_kg * (np.cross(al, cb) + np.cross(w, np.cross(w, cb)))
-        f_dyn = -f_body_on_arm + f_base
-        n_dyn = -n_body_on_arm
-        a_rel_g = r.T @ (np.asarray(accel_ned_m_s2, dtype=float) - self._g)  # (a − g) in FRD
-        mc_arr = np.array(mc)
-        force = -f_body_on_arm - self.arm_mass_kg * a_rel_g
-        torque = n_dyn - np.cross(mc_arr, a_rel_g)
-        dist_torque = torque - np.cross(self._base_moment, a_rel_g)
-        d_acc = r @ f_dyn / self.total_mass_kg
-        com = (mc_arr + self._base_moment) / self.total_mass_kg
+        cb = self._cb
+        f_dyn = _sub(f_arm_dyn, _scale(_add(_cross(al, cb), _cross(w, _cross(w, cb))), self.base.mass_kg))
+        a = _vec(accel_ned_m_s2)
+        a_g_ned = (a[0], a[1], a[2] - GRAVITY_M_S2)
+        a_rel_g = _tmatvec(r, a_g_ned)  # (a − g) in FRD
+        force = _sub(f_arm_dyn, _scale(a_rel_g, self.arm_mass_kg))
+        torque = _sub(n_dyn, _cross(mc, a_rel_g))
+        dist_torque = _sub(torque, _cross(self._base_moment_t, a_rel_g))
+        d_acc = _scale(_matvec(r, f_dyn), 1.0 / self.total_mass_kg)
+        com = _scale(_add(mc, self._base_moment_t), 1.0 / self.total_mass_kg)
         return ArmFeedForward(
-            (float(d_acc[0]), float(d_acc[1]), float(d_acc[2])),
-            (float(dist_torque[0]), float(dist_torque[1]), float(dist_torque[2])),
-            force, torque, com,
+            d_acc, dist_torque, np.array(force), np.array(torque), np.array(com),
         )
+
+
+def _vec(v: ArrayLike) -> Vec3:
+    a, b, c = (float(x) for x in np.asarray(v, dtype=float).reshape(3))
+    return (a, b, c)
+
+
+def _quat_rows(q_wxyz: ArrayLike) -> Mat3:
+    w, x, y, z = (float(c) for c in np.asarray(q_wxyz, dtype=float).reshape(4))
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not n > 0.0:
+        raise ValueError("q_wxyz: zero or non-finite quaternion")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def _tmatvec(m: Mat3, v: Vec3) -> Vec3:
+    return _matvec(_transpose(m), v)
