@@ -270,7 +270,9 @@ def build_mjcf(
          conaffinity=_CT_GROUND | _CT_PAYLOAD, friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
     jaw = _sub(wrist, "body", name="jaw", pos=(0.0, y_fixed, 0.0))
     k = grip.gap_per_rad_m
-    _sub(jaw, "joint", name="gripper", type="slide", axis="0 1 0", range=(0.0, g.max_opening_m),
+    # the range reaches past the open gap so that an open gripper does not rest on a joint limit
+    # (an active limit is a constraint row the solver would work on every step)
+    _sub(jaw, "joint", name="gripper", type="slide", axis="0 1 0", range=(0.0, 1.1 * g.max_opening_m),
          armature=motor.reflected_inertia_kg_m2 / (k * k), damping=damping_extra / (k * k))
     _sub(jaw, "inertial", pos=(0.0, jaw_half[1], -0.5 * g.length_m), mass=m_move, diaginertia=(1e-6, 1e-6, 1e-6))
     _sub(jaw, "geom", name="jaw", type="box", size=jaw_half, pos=(0.0, jaw_half[1], jaw_z),

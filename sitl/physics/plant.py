@@ -254,8 +254,11 @@ class Plant:
         d.qpos[0:3] = ned_to_enu((pos[0], pos[1], down))
         d.qpos[3:7] = quat_ned_frd_to_enu_flu(quat_from_yaw_ned(yaw_rad))
         q = np.array([lk.home_rad for lk in self.vehicle.arm.links]) if joint_rad is None else np.asarray(joint_rad, dtype=float)
-        if q.shape != (self.n_joints,):
-            raise ValueError(f"reset: joint_rad needs {self.n_joints} values, got {q.shape}")
+        if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"reset: joint_rad needs {self.n_joints} finite values, got {joint_rad!r}")
+        for k, (lk, qk) in enumerate(zip(self.vehicle.arm.links, q, strict=True)):
+            if not lk.lower_rad <= qk <= lk.upper_rad:
+                raise ValueError(f"reset: joint {k + 1} angle {qk} rad outside its limits [{lk.lower_rad}, {lk.upper_rad}]")
         d.qpos[self._jq_arm] = q
         self._set_gripper_gap(self._grip.max_opening_m)
         self._attached = False
@@ -268,8 +271,23 @@ class Plant:
         if self.disturbances.payload_in_gripper:
             self.attach_payload()
         mujoco.mj_forward(m, d)
+        self._check_clear_of_ground()
         self._loads_dirty = True
         self._apply_external()
+
+    def _check_clear_of_ground(self) -> None:
+        """Only the feet may touch the ground at reset: an arm pose through the floor is refused."""
+        m, d = self.model, self.data
+        feet = set(self._g_feet.tolist())
+        for i in range(d.ncon):
+            g1, g2 = (int(g) for g in d.contact.geom[i])
+            other = g2 if g1 == self._g_ground else g1 if g2 == self._g_ground else -1
+            if other < 0 or other in feet or m.geom_bodyid[other] == self._b_payload:
+                continue
+            if d.contact.dist[i] < -1e-3:
+                name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, other)
+                raise ValueError(f"reset: geom {name!r} is {-d.contact.dist[i]:.3f} m into the ground in this "
+                                 "pose; start in the air or with the arm stowed")
 
     def _set_gripper_gap(self, gap_m: float) -> None:
         d = self.data
@@ -489,11 +507,15 @@ class Plant:
 
     def truth(self) -> TruthState:
         """Ground truth now (NED/FRD; see the module docstring for the timing of each field)."""
-        qp, qv = self._qpos, self._qvel
-        sd = self._sensordata
-        px, py, pz, qw, qx, qy, qz = qp[0:7].tolist()
-        vx, vy, vz, wx, wy, wz = qv[0:6].tolist()
-        ax, ay, az = sd[self._accel_adr:self._accel_adr + 3].tolist()
+        # One list copy per MjData array, then plain float arithmetic: the cheapest way in Python
+        # to build the ~15 small owned arrays a TruthState carries.
+        qp = self._qpos.tolist()
+        qv = self._qvel.tolist()
+        sd = self._sensordata.tolist()
+        px, py, pz, qw, qx, qy, qz = qp[0:7]
+        vx, vy, vz, wx, wy, wz = qv[0:6]
+        aa = self._accel_adr
+        ax, ay, az = sd[aa:aa + 3]
         dwx, dwy, dwz = self._qacc[3:6].tolist()
         # attitude FLU->ENU to FRD->NED, the closed form of sitl.physics.frames.quat_enu_flu_to_ned_frd
         c0, c1, c2, c3 = -(qw + qz), -(qx + qy), qy - qx, qz - qw
@@ -501,26 +523,26 @@ class Plant:
         if c0 < 0.0:
             n = -n
         tm, kw = self._tmax, self._wmax * math.sqrt(self._inv_tmax_scaled)
-        th = [tm * x if x > 0.0 else 0.0 for x in self._act[0:4].tolist()]
+        th = [tm * x if x > 0.0 else 0.0 for x in self._act.tolist()[0:4]]
+        sq = math.sqrt
         a = self._payload_qpos
-        ppx, ppy, ppz = qp[a:a + 3].tolist()
         t0 = self._touch_adr
         return TruthState(
-            float(self.data.time),
+            self.data.time,
             np.array((py, px, -pz)),
             np.array((vy, vx, -vz)),
             np.array((c0 / n, c1 / n, c2 / n, c3 / n)),
             np.array((wx, -wy, -wz)),
             np.array((dwx, -dwy, -dwz)),
             np.array((ax, -ay, -az)),
-            qp[self._jq_arm].copy(),
-            qv[self._jv_arm].copy(),
-            float(qp[self._jq_grip]),
-            np.array([kw * math.sqrt(x) for x in th]),
+            np.array(qp[self._jq_arm]),
+            np.array(qv[self._jv_arm]),
+            qp[self._jq_grip],
+            np.array([kw * sq(x) for x in th]),
             np.array(th),
-            bool(sd[t0:t0 + 4].any()),
+            any(sd[t0:t0 + 4]),
             self._attached,
-            np.array((ppy, ppx, -ppz)),
+            np.array((qp[a + 1], qp[a], -qp[a + 2])),
         )
 
     def total_mass_kg(self) -> float:

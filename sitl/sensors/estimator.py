@@ -57,16 +57,21 @@ class EstimatorConfig:
 class _GaussMarkov:
     """x ← φx + σ·sqrt(1-φ²)·N(0, I), φ = exp(-dt/τ): stationary σ, correlation exp(-|Δt|/τ)."""
 
-    __slots__ = ("sigma", "tau", "x")
+    __slots__ = ("_dt", "_drive", "_phi", "sigma", "tau", "x")
 
     def __init__(self, sigma: float, tau: float) -> None:
         self.sigma, self.tau = sigma, tau
         self.x = np.zeros(3)
+        self._dt = -1.0
+        self._phi = self._drive = 0.0
 
-    def step(self, dt: float, rng: np.random.Generator) -> np.ndarray:
+    def step(self, dt: float, normals: np.ndarray) -> np.ndarray:
         if self.sigma > 0.0:
-            phi = math.exp(-dt / self.tau)
-            self.x = phi * self.x + self.sigma * math.sqrt(1.0 - phi * phi) * rng.standard_normal(3)
+            if dt != self._dt:
+                self._phi = math.exp(-dt / self.tau)
+                self._drive = self.sigma * math.sqrt(1.0 - self._phi * self._phi)
+                self._dt = dt
+            self.x = self._phi * self.x + self._drive * normals
         return self.x
 
 
@@ -146,9 +151,10 @@ class Estimator:
         return self._output(sample, now_s, dt)
 
     def _output(self, s: TruthState, now_s: float, dt: float) -> EstimatorOutput:
-        c, rng = self.config, self._rng
+        c = self.config
         assert self._origin_ned is not None
-        e_att = self._e_att.step(dt, rng)
+        nz = self._rng.standard_normal(15)
+        e_att = self._e_att.step(dt, nz[0:3])
         q = s.q_wxyz
         if c.attitude_noise_rad > 0.0:
             half = 0.5 * e_att
@@ -161,11 +167,11 @@ class Estimator:
         return EstimatorOutput(
             time_s=now_s,
             sample_time_s=s.time_s,
-            position_ned_m=s.position_ned_m - self._origin_ned + self._e_pos.step(dt, rng),
-            velocity_ned_m_s=s.velocity_ned_m_s + self._e_vel.step(dt, rng),
-            accel_ned_m_s2=accel_ned + self._e_acc.step(dt, rng),
+            position_ned_m=s.position_ned_m - self._origin_ned + self._e_pos.step(dt, nz[3:6]),
+            velocity_ned_m_s=s.velocity_ned_m_s + self._e_vel.step(dt, nz[6:9]),
+            accel_ned_m_s2=accel_ned + self._e_acc.step(dt, nz[9:12]),
             q_wxyz=q,
-            angular_velocity_frd_rad_s=s.angular_velocity_frd_rad_s + self._e_rate.step(dt, rng),
+            angular_velocity_frd_rad_s=s.angular_velocity_frd_rad_s + self._e_rate.step(dt, nz[12:15]),
             xy_valid=valid_pos,
             z_valid=valid_pos,
             v_xy_valid=valid_pos,

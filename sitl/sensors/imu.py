@@ -36,15 +36,7 @@ class ImuConfig:
     thrust_threshold_n: float = param(0.05, unit="N", lo=0.0, hi=100.0, doc="total rotor thrust above which the 'with thrust' noise applies")
 
 
-def _rotate_ned_to_frd(q_wxyz: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
-    """Rᵀ·v for the FRD->NED rotation q (w, x, y, z)."""
-    w, x, y, z = q_wxyz
-    r = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-    return r.T @ v_ned
+_NOISE_BLOCK = 512  # normal deviates drawn per generator call (one call per 512 samples, same stream)
 
 
 class Imu:
@@ -58,8 +50,11 @@ class Imu:
         self._sig_a = np.array(config.accel_noise_m_s2, dtype=float)
         self._sig_g = np.array(config.gyro_noise_rad_s, dtype=float)
         lat = math.radians(config.latitude_deg)
-        self._earth_ned = np.array([math.cos(lat), 0.0, -math.sin(lat)]) * EARTH_RATE_RAD_S
+        self._earth_n = math.cos(lat) * EARTH_RATE_RAD_S
+        self._earth_d = -math.sin(lat) * EARTH_RATE_RAD_S
         self._last_s: float | None = None
+        self._block = np.empty((0, 6))
+        self._k = _NOISE_BLOCK
 
     @property
     def accel_bias_m_s2(self) -> np.ndarray:
@@ -73,23 +68,38 @@ class Imu:
         self._accel_bias = np.array(self.config.accel_bias_m_s2, dtype=float)
         self._gyro_bias = np.array(self.config.gyro_bias_rad_s, dtype=float)
         self._last_s = None
+        self._k = _NOISE_BLOCK
+
+    def _noise_row(self) -> np.ndarray:
+        k = self._k
+        if k >= _NOISE_BLOCK:
+            self._block = self._rng.standard_normal((_NOISE_BLOCK, 6))
+            k = 0
+        self._k = k + 1
+        return self._block[k]
 
     def update(self, truth: TruthState, now_s: float) -> ImuSample:
         c = self.config
-        rng = self._rng
-        if self._last_s is not None and now_s > self._last_s:
+        if self._last_s is not None and now_s > self._last_s and (c.accel_bias_walk_m_s2_sqrt_s > 0.0 or c.gyro_bias_walk_rad_s_sqrt_s > 0.0):
             dt = now_s - self._last_s
-            if c.accel_bias_walk_m_s2_sqrt_s > 0.0:
-                self._accel_bias = self._accel_bias + c.accel_bias_walk_m_s2_sqrt_s * math.sqrt(dt) * rng.standard_normal(3)
-            if c.gyro_bias_walk_rad_s_sqrt_s > 0.0:
-                self._gyro_bias = self._gyro_bias + c.gyro_bias_walk_rad_s_sqrt_s * math.sqrt(dt) * rng.standard_normal(3)
+            walk = self._rng.standard_normal(6) * math.sqrt(dt)
+            self._accel_bias = self._accel_bias + c.accel_bias_walk_m_s2_sqrt_s * walk[0:3]
+            self._gyro_bias = self._gyro_bias + c.gyro_bias_walk_rad_s_sqrt_s * walk[3:6]
         self._last_s = now_s
-        thrusting = float(np.sum(truth.rotor_thrust_n)) > c.thrust_threshold_n
+        th = truth.rotor_thrust_n
+        thrusting = float(th[0] + th[1] + th[2] + th[3]) > c.thrust_threshold_n
         sig_a = self._sig_a if thrusting else c.accel_noise_idle_m_s2
         sig_g = self._sig_g if thrusting else c.gyro_noise_idle_rad_s
-        noise = rng.standard_normal(6)
+        noise = self._noise_row()
         accel = truth.specific_force_frd_m_s2 + self._accel_bias + sig_a * noise[0:3]
         gyro = truth.angular_velocity_frd_rad_s + self._gyro_bias + sig_g * noise[3:6]
         if c.earth_rate:
-            gyro = gyro + _rotate_ned_to_frd(truth.q_wxyz, self._earth_ned)
+            # Rᵀ·Ω_ned with Ω_ned = (Ωn, 0, Ωd) and R the FRD->NED rotation of q (w, x, y, z)
+            w, x, y, z = truth.q_wxyz.tolist()
+            on, od = self._earth_n, self._earth_d
+            gyro += (
+                (1 - 2 * (y * y + z * z)) * on + 2 * (x * z - w * y) * od,
+                2 * (x * y - w * z) * on + 2 * (y * z + w * x) * od,
+                2 * (x * z + w * y) * on + (1 - 2 * (x * x + y * y)) * od,
+            )
         return ImuSample(now_s, accel, gyro)

@@ -420,3 +420,50 @@ def test_disturbances_load_from_toml_table(vehicle):
         load_disturbances({"wind_ned": [1, 2, 3]})
     with pytest.raises(ConfigError, match="motor_thrust_scale"):
         load_disturbances({"motor_thrust_scale": [1.0, 1.5, 1.0, 1.0]})
+
+
+def test_reset_refuses_an_arm_through_the_floor_and_bad_joints(vehicle):
+    p = Plant(vehicle)
+    with pytest.raises(ValueError, match="into the ground"):
+        p.reset(joint_rad=STRAIGHT_DOWN)  # 0.48 m of arm under a 0.30 m gear
+    with pytest.raises(ValueError, match="joint 2"):
+        p.reset(joint_rad=(0.0, 3.0, 0.0))
+    p.reset(position_ned_m=(0.0, 0.0, -2.0), joint_rad=STRAIGHT_DOWN)  # fine in the air
+    assert p.truth().position_ned_m[2] == pytest.approx(-2.0)
+
+
+def test_payload_in_gripper_at_start_and_servo_angles(vehicle):
+    from sitl.physics.mjcf import gripper_geometry, tick_to_rad
+
+    p = Plant(vehicle, disturbances=Disturbances(payload_in_gripper=True))
+    t = p.truth()
+    assert t.payload_attached
+    assert t.gripper_opening_m == pytest.approx(2 * vehicle.payload.radius_m)
+    assert p.total_mass_kg() == pytest.approx(vehicle.total_mass_kg + vehicle.payload.mass_kg, abs=1e-5)
+    q = Plant(vehicle)
+    servo = q.servo_positions_rad()
+    np.testing.assert_allclose(servo[:3], [lk.home_rad for lk in vehicle.arm.links])
+    assert servo[3] == pytest.approx(tick_to_rad(vehicle.arm.gripper.open_position_tick))
+    g = gripper_geometry(vehicle)
+    assert g.gap_m(tick_to_rad(vehicle.arm.gripper.closed_position_tick)) == 0.0
+    assert q.servo_ids == (1, 2, 3, 4)
+
+
+def test_rotor_gyroscopic_torque(vehicle):
+    p = Plant(vehicle)
+    _no_gravity_no_drag(p)
+    p.reset(position_ned_m=(0.0, 0.0, -5.0), joint_rad=STRAIGHT_DOWN)
+    p.set_motor_commands([0.9, 0.9, 0.2, 0.2])  # CCW pair fast: net rotor momentum up (FRD -z)
+    _spin_up(p)
+    p.data.qvel[3:6] = [0.5, 0.0, 0.0]  # rolling about FLU x = FRD x
+    p.advance(1)
+    w = p.truth().rotor_speed_rad_s
+    h_up = vehicle.rotors.rotor_inertia_kg_m2 * float(np.array(vehicle.rotors.spin_directions()) @ w)
+    b = mujoco.mj_name2id(p.model, mujoco.mjtObj.mjOBJ_BODY, "vehicle")
+    rmat = p.data.xmat[b].reshape(3, 3)
+    tau_flu = rmat.T @ p.data.xfrc_applied[b, 3:6]
+    omega_flu = p.data.qvel[3:6]
+    # held from the last advance: -ω × h with h = (0, 0, h_up) in FLU (ω as it was then, ~0.5 about x)
+    assert h_up > 0.01
+    assert tau_flu[1] == pytest.approx(omega_flu[0] * h_up, rel=0.05)
+    assert abs(tau_flu[2]) < 1e-12
