@@ -31,6 +31,8 @@ step, given the joint angle and speed from the simulator.
   firmware's 1 kHz loop) and output in PWM ticks — with the default gains (P 640, D 4000) that
   gives ≈5.2 N·m/rad and ≈0.26 N·m·s/rad at the XL430's output (reconstructed, documented).
 * Velocity mode (1): PI on velocity in 0.229 rpm units (``KVP = P(78)/128, KVI = I(76)/65536``).
+* XL330 current modes (0, and 5 = position PID limited to |Goal Current|): an ideal current
+  loop on the motor model (``V = Ke n q̇ + R i``).
 * PWM mode (16): Goal PWM straight to the H-bridge.
 * Voltage = PWM/885 × supply. With torque off the H-bridge is open: no current flows, so the
   terminal voltage is the back-EMF ``Ke·n·q̇`` — fed to the physics' torque law it leaves only the
@@ -110,6 +112,7 @@ class EmulatedServo:
         self.mem = bytearray(table.size)
         item126 = table.at(126)
         self._has_load = item126 is not None and item126.name == "Present Load"
+        self._has_goal_current = table.at(102) is not None
         self._eeprom_overrides = dict(eeprom or {})
         self._eeprom_overrides["ID"] = dxl_id
         self.temperature_c = self.config.ambient_c
@@ -192,7 +195,7 @@ class EmulatedServo:
                 self._set(it.name, it.initial)
         self._set("Goal PWM", self.get("PWM Limit"))
         self._set("Goal Velocity", 0)
-        if "Goal Current" in {it.name for it in self.table}:
+        if self._has_goal_current:
             self._set("Goal Current", self.get("Current Limit"))
         self._registered: tuple[int, bytes] | None = None
         self._integral = 0.0
@@ -235,6 +238,7 @@ class EmulatedServo:
         self._shutdown_mask = g("Shutdown")
         self._watchdog_ticks = g("Bus Watchdog")
         self._moving_threshold = g("Moving Threshold")
+        self._goal_current_a = g("Goal Current") / 1000.0 if self._has_goal_current else 0.0
         self._min_voltage_tick = g("Min Voltage Limit")
         self._max_voltage_tick = g("Max Voltage Limit")
 
@@ -271,7 +275,7 @@ class EmulatedServo:
         qd_motor = -joint_vel_rad_s if self._reverse else joint_vel_rad_s
         emf = self._ke_n * qd_motor
         if self.mem[64] == 1:
-            pwm = self._control(dt)
+            pwm = self._control(dt, emf)
             v_motor = pwm * self._volt_per_pwm  # 885 = 100 % duty
             self._pwm_out = pwm
         else:
@@ -289,19 +293,14 @@ class EmulatedServo:
         self.voltage_v = v_joint
         return v_joint
 
-    def _control(self, dt: float) -> float:
-        dt_ms = dt * 1000.0
-        present = self._present_pos_ticks()
+    def _control(self, dt: float, emf: float) -> float:
+        if self._mode == ct.MODE_CURRENT:
+            return self._current_limited(emf, self._goal_current_a, None)
+        if self._mode == ct.MODE_CURRENT_POSITION:
+            return self._current_limited(emf, abs(self._goal_current_a), self._position_pid(dt))
         if self._mode in (ct.MODE_POSITION, ct.MODE_EXTENDED_POSITION):
-            acc_ff = self._profile(dt)
-            err = self._traj_pos - round(present)
-            derr_ms = (self._traj_vel - self._present_vel_ticks_s()) / 1000.0
-            pwm = self._kpp * err + self._kpi * self._integral + self._kpd * derr_ms
-            pwm += self._kff1 * self._traj_vel / 1000.0 + self._kff2 * acc_ff / 1e6
-            limit = min(abs(self._goal_pwm), self._pwm_limit)
-            if abs(pwm) < limit:
-                self._integral += err * dt_ms
-            return max(-limit, min(limit, pwm))
+            return self._position_pid(dt)
+        dt_ms = dt * 1000.0
         if self._mode == ct.MODE_VELOCITY:
             err_v = self._goal_vel - self._present_vel_ticks()
             pwm = self._kvp * err_v + self._kvi * self._integral
@@ -312,6 +311,32 @@ class EmulatedServo:
         if self._mode == ct.MODE_PWM:
             return float(max(-self._pwm_limit, min(self._pwm_limit, self._goal_pwm)))
         return 0.0
+
+    def _position_pid(self, dt: float) -> float:
+        dt_ms = dt * 1000.0
+        present = self._present_pos_ticks()
+        acc_ff = self._profile(dt)
+        err = self._traj_pos - round(present)
+        derr_ms = (self._traj_vel - self._present_vel_ticks_s()) / 1000.0
+        pwm = self._kpp * err + self._kpi * self._integral + self._kpd * derr_ms
+        pwm += self._kff1 * self._traj_vel / 1000.0 + self._kff2 * acc_ff / 1e6
+        limit = min(abs(self._goal_pwm), self._pwm_limit)
+        if abs(pwm) < limit:
+            self._integral += err * dt_ms
+        return max(-limit, min(limit, pwm))
+
+    def _current_limited(self, emf: float, current_a: float, pwm: float | None) -> float:
+        """XL330 current modes, with an ideal current loop (the electrical pole is neglected, as
+        in the motor model): ``pwm=None`` drives exactly ``current_a``; otherwise the PID's PWM is
+        clipped to the voltages that keep |i| <= ``current_a``."""
+        r = self.motor.resistance_ohm
+        limit = min(abs(self._goal_pwm), self._pwm_limit)
+        if pwm is None:
+            pwm = (emf + r * current_a) / self._volt_per_pwm
+        else:
+            lo, hi = (emf - r * current_a) / self._volt_per_pwm, (emf + r * current_a) / self._volt_per_pwm
+            pwm = max(lo, min(hi, pwm))
+        return max(-limit, min(limit, pwm))
 
     def _present_vel_ticks_s(self) -> float:
         v = -self.joint_vel_rad_s if self._reverse else self.joint_vel_rad_s

@@ -302,3 +302,32 @@ def test_voltages_shape_and_finiteness():
         b.voltages(np.zeros(3), np.zeros(3), 0.0)
     with pytest.raises(ValueError):
         b.voltages(np.array([np.nan, 0, 0, 0]), np.zeros(4), 0.0)
+
+
+def test_xl330_current_modes():
+    motor = MotorConstants.from_vehicle(VEH)
+    # An XL330 on the 11.1 V bus is over its Max Voltage Limit (7.0 V): input-voltage shutdown.
+    hot = EmulatedServo(1, motor, table=ct.XL330_M288)
+    hot.step(0.0, 0.0, 0.0)
+    assert hot.hardware_error == ct.HW_INPUT_VOLTAGE
+    dev = EmulatedServo(1, motor, table=ct.XL330_M288, supply_v=5.0)
+    dev.place(0.0)
+    w = lambda a, d: dev.handle(p.Instruction.WRITE, a.to_bytes(2, "little") + d, 0.0, broadcast=False)  # noqa: E731
+    assert w(11, b"\x00") == dev.status()
+    assert w(64, b"\x01") == dev.status()
+    assert p.PacketParser().feed(w(102, (1800).to_bytes(2, "little")))[0].error.number == p.ErrorNumber.DATA_RANGE
+    w(102, (200).to_bytes(2, "little", signed=True))
+    dev.step(0.0, 0.0, 0.001)
+    assert dev.current_a == pytest.approx(0.2)
+    dev.step(0.0, 0.5, 0.002)  # moving: the current loop adds the back-EMF
+    assert dev.current_a == pytest.approx(0.2)
+    dev.publish(0.002)
+    assert dev.get("Present Current") == 200 and dev.hardware_error == 0
+    # Current-based position: the position PID, with |i| clipped to Goal Current.
+    w(64, b"\x00")
+    w(11, b"\x05")
+    w(64, b"\x01")
+    w(102, (100).to_bytes(2, "little", signed=True))
+    w(116, (3000).to_bytes(4, "little"))
+    dev.step(0.0, 0.0, 0.003)
+    assert dev.current_a == pytest.approx(0.1)
