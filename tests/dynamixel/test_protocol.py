@@ -158,7 +158,10 @@ BYTES_FF_FD = st.lists(
 def test_stuffing_round_trip(payload):
     stuffed = p.stuff(payload)
     assert p.unstuff(stuffed) == payload
-    assert b"\xff\xff\xfd" not in stuffed.replace(b"\xff\xff\xfd\xfd", b"")
+    # Every FF FF FD in the stuffed bytes is followed by the inserted FD.
+    hdr = [i for i in range(len(stuffed) - 2) if stuffed[i : i + 3] == b"\xff\xff\xfd"]
+    assert all(i + 3 < len(stuffed) and stuffed[i + 3] == 0xFD for i in hdr)
+    assert len(stuffed) == len(payload) + payload.count(b"\xff\xff\xfd")
     pkt = p.build_packet(3, p.Instruction.WRITE, payload)
     assert p.PacketParser().feed(pkt) == [p.InstructionPacket(3, p.Instruction.WRITE, payload)]
     st_pkt = p.build_status(3, 0, payload)
