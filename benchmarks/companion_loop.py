@@ -89,7 +89,11 @@ class S(asyncio.DatagramProtocol):
 
 async def main():
     loop = asyncio.get_running_loop(); sim = SimPx4()
-    tr, srv = await loop.create_datagram_endpoint(lambda: S(sim), local_addr=("127.0.0.1", int(sys.argv[1])))
+    if len(sys.argv) > 3:  # send to a client listening on the port (MAVSDK's udpin)
+        tr, srv = await loop.create_datagram_endpoint(lambda: S(sim), local_addr=("127.0.0.1", 0))
+        srv.peer = ("127.0.0.1", int(sys.argv[1]))
+    else:
+        tr, srv = await loop.create_datagram_endpoint(lambda: S(sim), local_addr=("127.0.0.1", int(sys.argv[1])))
     t0 = loop.time()
     while True:
         await asyncio.sleep(0.004)
@@ -106,8 +110,9 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_standin(port: int) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", STANDIN_SERVER, str(port), str(ROOT / "tests" / "flight")])
+def start_standin(port: int, send_to_port: bool = False) -> subprocess.Popen:
+    extra = ["connect"] if send_to_port else []
+    return subprocess.Popen([sys.executable, "-c", STANDIN_SERVER, str(port), str(ROOT / "tests" / "flight"), *extra])
 
 
 def loop_case(minutes: float) -> None:
@@ -153,6 +158,7 @@ def uamctl_send_case(n: int) -> float:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sink.bind(("127.0.0.1", 0))
+    sink.setblocking(False)
     sock.connect(sink.getsockname())
     sock.setblocking(False)
     lat = []
@@ -166,39 +172,41 @@ def uamctl_send_case(n: int) -> float:
                     sink.recv(4096)
             except BlockingIOError:
                 pass
-        sink.setblocking(False)
     sock.close()
     sink.close()
     return float(np.percentile(lat, 50) * 1e6)
 
 
 async def mavsdk_case(seconds: float) -> tuple[float, float] | None:
+    """MAVSDK v4 (native asyncio binding) offboard.set_attitude_rate against the stand-in."""
     try:
-        from mavsdk import System
-        from mavsdk.offboard import AttitudeRate
-    except ImportError:
+        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+        from mavsdk.asyncio.plugins.offboard import AttitudeRate, OffboardAsync
+    except ImportError as exc:
+        print(f"# mavsdk case skipped: {exc}", file=sys.stderr)
         return None
     port = free_port()
-    proc = start_standin(port)
+    proc = start_standin(port, send_to_port=True)
     try:
-        drone = System()
-        await drone.connect(system_address=f"udpout://127.0.0.1:{port}")
-        async def wait_connected() -> None:
-            async for st in drone.core.connection_state():
-                if st.is_connected:
-                    return
-        await asyncio.wait_for(wait_connected(), 20.0)
-        sp = AttitudeRate(5.0, -5.0, 2.0, 0.5)
-        await drone.offboard.set_attitude_rate(sp)
-        lat = []
-        t_end = time.perf_counter() + seconds
-        while time.perf_counter() < t_end:
-            c0 = time.perf_counter()
-            await drone.offboard.set_attitude_rate(sp)
-            lat.append(time.perf_counter() - c0)
-        return float(np.percentile(lat, 50) * 1e6), len(lat) / seconds
-    except (TimeoutError, OSError) as exc:
-        print(f"# mavsdk case skipped: {exc!r}", file=sys.stderr)
+        cfg = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
+        async with Mavsdk(cfg) as mavsdk:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            drone = await mavsdk.first_autopilot(timeout_s=20.0)
+            if drone is None:
+                print("# mavsdk case skipped: no autopilot discovered", file=sys.stderr)
+                return None
+            offboard = OffboardAsync(drone)
+            sp = AttitudeRate(5.0, -5.0, 2.0, 0.5)
+            await offboard.set_attitude_rate(sp)
+            lat = []
+            t_end = time.perf_counter() + seconds
+            while time.perf_counter() < t_end:
+                c0 = time.perf_counter()
+                await offboard.set_attitude_rate(sp)
+                lat.append(time.perf_counter() - c0)
+            return float(np.percentile(lat, 50) * 1e6), len(lat) / seconds
+    except Exception as exc:  # a benchmark peer failing must not hide our numbers
+        print(f"# mavsdk case failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         return None
     finally:
         proc.terminate()
