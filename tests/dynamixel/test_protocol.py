@@ -218,3 +218,20 @@ def test_inter_byte_timeout_drops_partial_packet():
     assert events[0] == p.BadFrame("timeout", 6)
     assert parser.stats.timeouts == 1
     assert parser.feed(pkt, now_s=0.0030) == [p.InstructionPacket(1, p.Instruction.READ, hx("84 00 04 00"))]
+
+
+@pytest.mark.parametrize("payload_hex", [
+    "00 fd ff ff fd ff fd fd 00 01 00 ff",
+    "00 ff 01 00 ff ff fd ff 00 ff fd fd fd",
+])
+def test_sdk_remove_stuffing_is_lossy_ours_is_not(payload_hex):
+    """Inputs (found by a random search over {FF, FD, 00, 01}) where the SDK's removeStuffing
+    drops a real FD; the same received frame parses back exactly with our codec."""
+    from dynamixel_sdk.protocol2_packet_handler import Protocol2PacketHandler
+
+    payload = hx(payload_hex)
+    frame = p.build_packet(1, p.Instruction.WRITE, payload)
+    sdk_out = Protocol2PacketHandler().removeStuffing(list(frame))
+    sdk_len = sdk_out[5] | sdk_out[6] << 8
+    assert bytes(sdk_out[8 : 7 + sdk_len - 2]) != payload
+    assert p.PacketParser().feed(frame) == [p.InstructionPacket(1, p.Instruction.WRITE, payload)]
