@@ -15,6 +15,7 @@ from the rotors' shaft power, coulomb counting.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,9 +29,20 @@ _SOC = np.array([0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
 _OCV = np.array([3.27, 3.61, 3.69, 3.73, 3.77, 3.79, 3.82, 3.87, 3.92, 4.00, 4.08, 4.20])
 
 
+_SOC_L, _OCV_L = _SOC.tolist(), _OCV.tolist()
+
+
 def cell_ocv_v(soc: float) -> float:
     """Open-circuit voltage of one LiPo cell at state of charge ``soc`` (0..1, clipped)."""
-    return float(np.interp(soc, _SOC, _OCV))
+    if soc <= 0.0:
+        return _OCV_L[0]
+    if soc >= 1.0:
+        return _OCV_L[-1]
+    for i in range(1, len(_SOC_L)):
+        if soc <= _SOC_L[i]:
+            s0, s1 = _SOC_L[i - 1], _SOC_L[i]
+            return _OCV_L[i - 1] + (_OCV_L[i] - _OCV_L[i - 1]) * (soc - s0) / (s1 - s0)
+    return _OCV_L[-1]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -70,12 +82,12 @@ class Battery:
             self._discharged_mah += self._current_a * (now_s - self._last_s) / 3.6
         self._last_s = now_s
         ocv = self._cells * cell_ocv_v(self.soc)
-        shaft_w = self._ratio_m * float(np.dot(truth.rotor_thrust_n, truth.rotor_speed_rad_s))
+        shaft_w = self._ratio_m * sum(t * w for t, w in zip(truth.rotor_thrust_n.tolist(), truth.rotor_speed_rad_s.tolist(), strict=True))
         power_w = shaft_w / c.propulsion_efficiency + c.avionics_power_w
         # P = V·I with V = OCV - I·R: the physical root of R·I² - OCV·I + P = 0
         disc = ocv * ocv - 4.0 * self._r_ohm * power_w
         if self._r_ohm > 0.0:
-            current = (ocv - np.sqrt(max(disc, 0.0))) / (2.0 * self._r_ohm)
+            current = (ocv - math.sqrt(max(disc, 0.0))) / (2.0 * self._r_ohm)
         else:
             current = power_w / ocv
         self._current_a = float(current)

@@ -54,46 +54,27 @@ class EstimatorConfig:
     buffer_s: float = param(2.0, unit="s", lo=0.01, hi=60.0, doc="longest delay the truth ring buffer keeps")
 
 
-class _GaussMarkov:
-    """x ← φx + σ·sqrt(1-φ²)·N(0, I), φ = exp(-dt/τ): stationary σ, correlation exp(-|Δt|/τ)."""
+class _GaussMarkovBank:
+    """Five 3-axis first-order Gauss-Markov errors advanced together (one numpy op per step):
+    x ← φx + σ·sqrt(1-φ²)·N(0, I), φ = exp(-dt/τ), stationary σ, correlation exp(-|Δt|/τ).
+    Order: attitude, position, velocity, acceleration, body rate (3 entries each)."""
 
-    __slots__ = ("_dt", "_drive", "_phi", "sigma", "tau", "x")
-
-    def __init__(self, sigma: float, tau: float) -> None:
-        self.sigma, self.tau = sigma, tau
-        self.x = np.zeros(3)
+    def __init__(self, sigmas: tuple[float, ...], taus: tuple[float, ...], rng: np.random.Generator) -> None:
+        self._sigma = np.repeat(np.asarray(sigmas, dtype=float), 3)
+        self._tau = np.repeat(np.asarray(taus, dtype=float), 3)
+        self._active = bool(self._sigma.any())
+        self._rng = rng
         self._dt = -1.0
-        self._phi = self._drive = 0.0
+        self.x = np.zeros(15)
 
-    def step(self, dt: float, normals: np.ndarray) -> np.ndarray:
-        if self.sigma > 0.0:
+    def step(self, dt: float) -> list[float]:
+        if self._active:
             if dt != self._dt:
-                self._phi = math.exp(-dt / self.tau)
-                self._drive = self.sigma * math.sqrt(1.0 - self._phi * self._phi)
+                self._phi = np.exp(-dt / self._tau)
+                self._drive = self._sigma * np.sqrt(1.0 - self._phi * self._phi)
                 self._dt = dt
-            self.x = self._phi * self.x + self._drive * normals
-        return self.x
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
-
-
-def _rotate_frd_to_ned(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    r = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-    return r @ v
+            self.x = self._phi * self.x + self._drive * self._rng.standard_normal(15)
+        return self.x.tolist()
 
 
 class Estimator:
@@ -115,11 +96,12 @@ class Estimator:
         self._last_publish_s: float | None = None
         self._origin_ned: np.ndarray | None = None
         self._ref = (self._geo.lat_deg, self._geo.lon_deg, self._geo.alt_m)
-        self._e_pos = _GaussMarkov(c.position_noise_m, c.position_noise_tau_s)
-        self._e_vel = _GaussMarkov(c.velocity_noise_m_s, c.velocity_noise_tau_s)
-        self._e_att = _GaussMarkov(c.attitude_noise_rad, c.attitude_noise_tau_s)
-        self._e_rate = _GaussMarkov(c.rate_noise_rad_s, c.rate_noise_tau_s)
-        self._e_acc = _GaussMarkov(c.accel_noise_m_s2, c.accel_noise_tau_s)
+        self._err = _GaussMarkovBank(
+            (c.attitude_noise_rad, c.position_noise_m, c.velocity_noise_m_s, c.accel_noise_m_s2, c.rate_noise_rad_s),
+            (c.attitude_noise_tau_s, c.position_noise_tau_s, c.velocity_noise_tau_s, c.accel_noise_tau_s,
+             c.rate_noise_tau_s),
+            self._rng,
+        )
 
     @property
     def origin_ned_m(self) -> np.ndarray | None:
@@ -153,31 +135,43 @@ class Estimator:
     def _output(self, s: TruthState, now_s: float, dt: float) -> EstimatorOutput:
         c = self.config
         assert self._origin_ned is not None
-        nz = self._rng.standard_normal(15)
-        e_att = self._e_att.step(dt, nz[0:3])
-        q = s.q_wxyz
+        e = self._err.step(dt)
+        w, x, y, z = s.q_wxyz.tolist()
+        # a_ned = R·f + g, R the FRD->NED rotation of q
+        fx, fy, fz = s.specific_force_frd_m_s2.tolist()
+        an = (1 - 2 * (y * y + z * z)) * fx + 2 * (x * y - w * z) * fy + 2 * (x * z + w * y) * fz
+        ae = 2 * (x * y + w * z) * fx + (1 - 2 * (x * x + z * z)) * fy + 2 * (y * z - w * x) * fz
+        ad = 2 * (x * z - w * y) * fx + 2 * (y * z + w * x) * fy + (1 - 2 * (x * x + y * y)) * fz + GRAVITY_M_S2
         if c.attitude_noise_rad > 0.0:
-            half = 0.5 * e_att
-            dq = np.array([1.0, half[0], half[1], half[2]])
-            q = _quat_mul(q, dq / np.linalg.norm(dq))
-            if q[0] < 0.0:
-                q = -q
-        accel_ned = _rotate_frd_to_ned(s.q_wxyz, s.specific_force_frd_m_s2) + np.array([0.0, 0.0, GRAVITY_M_S2])
+            # q ⊗ (1, δθ/2) normalized: a small body-frame rotation error
+            hx, hy, hz = 0.5 * e[0], 0.5 * e[1], 0.5 * e[2]
+            qw = w - x * hx - y * hy - z * hz
+            qx = x + w * hx + y * hz - z * hy
+            qy = y + w * hy - x * hz + z * hx
+            qz = z + w * hz + x * hy - y * hx
+            n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+            if qw < 0.0:
+                n = -n
+            w, x, y, z = qw / n, qx / n, qy / n, qz / n
+        p = s.position_ned_m.tolist()
+        o = self._origin_ned.tolist()
+        v = s.velocity_ned_m_s.tolist()
+        r = s.angular_velocity_frd_rad_s.tolist()
         valid_pos = now_s + 1e-9 >= c.position_init_s
         return EstimatorOutput(
             time_s=now_s,
             sample_time_s=s.time_s,
-            position_ned_m=s.position_ned_m - self._origin_ned + self._e_pos.step(dt, nz[3:6]),
-            velocity_ned_m_s=s.velocity_ned_m_s + self._e_vel.step(dt, nz[6:9]),
-            accel_ned_m_s2=accel_ned + self._e_acc.step(dt, nz[9:12]),
-            q_wxyz=q,
-            angular_velocity_frd_rad_s=s.angular_velocity_frd_rad_s + self._e_rate.step(dt, nz[12:15]),
+            position_ned_m=np.array((p[0] - o[0] + e[3], p[1] - o[1] + e[4], p[2] - o[2] + e[5])),
+            velocity_ned_m_s=np.array((v[0] + e[6], v[1] + e[7], v[2] + e[8])),
+            accel_ned_m_s2=np.array((an + e[9], ae + e[10], ad + e[11])),
+            q_wxyz=np.array((w, x, y, z)),
+            angular_velocity_frd_rad_s=np.array((r[0] + e[12], r[1] + e[13], r[2] + e[14])),
             xy_valid=valid_pos,
             z_valid=valid_pos,
             v_xy_valid=valid_pos,
             v_z_valid=valid_pos,
             attitude_valid=now_s + 1e-9 >= c.attitude_init_s,
-            dist_bottom_m=max(-float(s.position_ned_m[2]) - self._gear_height_m, 0.0),
+            dist_bottom_m=max(-p[2] - self._gear_height_m, 0.0),
             ref_lat_deg=self._ref[0],
             ref_lon_deg=self._ref[1],
             ref_alt_m=self._ref[2],

@@ -53,7 +53,9 @@ class Imu:
         self._earth_n = math.cos(lat) * EARTH_RATE_RAD_S
         self._earth_d = -math.sin(lat) * EARTH_RATE_RAD_S
         self._last_s: float | None = None
-        self._block = np.empty((0, 6))
+        self._block: list[list[float]] = []
+        self._sig_a_list = list(config.accel_noise_m_s2)
+        self._sig_g_list = list(config.gyro_noise_rad_s)
         self._k = _NOISE_BLOCK
 
     @property
@@ -70,10 +72,10 @@ class Imu:
         self._last_s = None
         self._k = _NOISE_BLOCK
 
-    def _noise_row(self) -> np.ndarray:
+    def _noise_row(self) -> list[float]:
         k = self._k
         if k >= _NOISE_BLOCK:
-            self._block = self._rng.standard_normal((_NOISE_BLOCK, 6))
+            self._block = self._rng.standard_normal((_NOISE_BLOCK, 6)).tolist()
             k = 0
         self._k = k + 1
         return self._block[k]
@@ -86,20 +88,28 @@ class Imu:
             self._accel_bias = self._accel_bias + c.accel_bias_walk_m_s2_sqrt_s * walk[0:3]
             self._gyro_bias = self._gyro_bias + c.gyro_bias_walk_rad_s_sqrt_s * walk[3:6]
         self._last_s = now_s
-        th = truth.rotor_thrust_n
-        thrusting = float(th[0] + th[1] + th[2] + th[3]) > c.thrust_threshold_n
-        sig_a = self._sig_a if thrusting else c.accel_noise_idle_m_s2
-        sig_g = self._sig_g if thrusting else c.gyro_noise_idle_rad_s
-        noise = self._noise_row()
-        accel = truth.specific_force_frd_m_s2 + self._accel_bias + sig_a * noise[0:3]
-        gyro = truth.angular_velocity_frd_rad_s + self._gyro_bias + sig_g * noise[3:6]
+        thrusting = sum(truth.rotor_thrust_n.tolist()) > c.thrust_threshold_n
+        if thrusting:
+            sa0, sa1, sa2 = self._sig_a_list
+            sg0, sg1, sg2 = self._sig_g_list
+        else:
+            sa0 = sa1 = sa2 = c.accel_noise_idle_m_s2
+            sg0 = sg1 = sg2 = c.gyro_noise_idle_rad_s
+        n0, n1, n2, n3, n4, n5 = self._noise_row()
+        fx, fy, fz = truth.specific_force_frd_m_s2.tolist()
+        wx, wy, wz = truth.angular_velocity_frd_rad_s.tolist()
+        ba0, ba1, ba2 = self._accel_bias.tolist()
+        bg0, bg1, bg2 = self._gyro_bias.tolist()
+        gx, gy, gz = wx + bg0 + sg0 * n3, wy + bg1 + sg1 * n4, wz + bg2 + sg2 * n5
         if c.earth_rate:
             # Rᵀ·Ω_ned with Ω_ned = (Ωn, 0, Ωd) and R the FRD->NED rotation of q (w, x, y, z)
             w, x, y, z = truth.q_wxyz.tolist()
             on, od = self._earth_n, self._earth_d
-            gyro += (
-                (1 - 2 * (y * y + z * z)) * on + 2 * (x * z - w * y) * od,
-                2 * (x * y - w * z) * on + 2 * (y * z + w * x) * od,
-                2 * (x * z + w * y) * on + (1 - 2 * (x * x + y * y)) * od,
-            )
-        return ImuSample(now_s, accel, gyro)
+            gx += (1 - 2 * (y * y + z * z)) * on + 2 * (x * z - w * y) * od
+            gy += 2 * (x * y - w * z) * on + 2 * (y * z + w * x) * od
+            gz += 2 * (x * z + w * y) * on + (1 - 2 * (x * x + y * y)) * od
+        return ImuSample(
+            now_s,
+            np.array((fx + ba0 + sa0 * n0, fy + ba1 + sa1 * n1, fz + ba2 + sa2 * n2)),
+            np.array((gx, gy, gz)),
+        )
