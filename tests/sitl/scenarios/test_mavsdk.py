@@ -71,11 +71,12 @@ async def test_connect_telemetry_and_refusals(sitl):
         m.wait_heartbeat(timeout=10)
         m.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)
         assert await first(tel.subscribe_flight_mode(), lambda f: f == FlightMode.OFFBOARD) == FlightMode.OFFBOARD
+        denial = asyncio.ensure_future(first(tel.subscribe_status_text(), lambda t: "Arming denied" in t.text))
+        await asyncio.sleep(0.2)   # the subscription is live before the command goes out
         with pytest.raises(ActionError) as exc:
             await action.arm()
         assert exc.value.result == ActionResult.COMMAND_DENIED
-        text = await first(tel.subscribe_status_text(), lambda t: "Arming denied" in t.text)
-        assert text.text == "Arming denied: Resolve system health failures first"
+        assert (await denial).text == "Arming denied: Resolve system health failures first"
         m.close()
     finally:
         mavsdk.destroy()
