@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uamctl.model.dynamics import ArmDynamics
+from uamctl.model.kinematics import ArmGeometry, RigidBodyInertia
 from uamctl.model.servo_motor import MotorConstants
 from uamctl.model.vehicle import Vehicle
 
@@ -50,8 +51,6 @@ class ServoArm:
 
     def scaled(self, factor: float) -> ServoArm:
         """The same arm with every link mass and inertia scaled (model-uncertainty studies)."""
-        from uamctl.model.kinematics import ArmGeometry, RigidBodyInertia
-
         g = self.dynamics.geometry
         links = tuple(RigidBodyInertia(lk.mass_kg * factor, lk.com_m, lk.inertia_com_kg_m2 * factor) for lk in g.links)
         geom = ArmGeometry(g.mount_frd_m, g.joint_kinds, g.link_lengths_m, links, g.tcp_link_m,

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -61,30 +62,30 @@ F64 = NDArray[np.float64]
 _H_STEP = 1e-30
 
 
-def rot_x(a: ArrayLike) -> NDArray[np.generic]:
+def rot_x(a: ArrayLike) -> NDArray[Any]:
     c, s = np.cos(a), np.sin(a)
     z, o = 0.0 * c, 1.0 + 0.0 * c
     return np.array([[o, z, z], [z, c, -s], [z, s, c]])
 
 
-def euler_to_rotation(phi: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> NDArray[np.generic]:
+def euler_to_rotation(phi: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> NDArray[Any]:
     """ZYX Euler angles to the body → world rotation ``Rz(ψ) Ry(θ) Rx(φ)``."""
     return rot_z(psi) @ rot_y(theta) @ rot_x(phi)
 
 
-def euler_rate_matrix(phi: ArrayLike, theta: ArrayLike) -> NDArray[np.generic]:
+def euler_rate_matrix(phi: ArrayLike, theta: ArrayLike) -> NDArray[Any]:
     """``W`` with ``ω_body = W(φ, θ) [φ̇, θ̇, ψ̇]`` (ZYX Euler angles)."""
     cp, sp, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
     z, o = 0.0 * cp, 1.0 + 0.0 * cp
     return np.array([[o, z, -st], [z, cp, sp * ct], [z, -sp, cp * ct]])
 
 
-def _skew(v: NDArray[np.generic]) -> NDArray[np.generic]:
+def _skew(v: NDArray[Any]) -> NDArray[Any]:
     z = 0.0 * v[0]
     return np.array([[z, -v[2], v[1]], [v[2], z, -v[0]], [-v[1], v[0], z]])
 
 
-def _christoffel_c(dm: NDArray[np.generic], xi_dot: F64) -> F64:
+def _christoffel_c(dm: NDArray[Any], xi_dot: F64) -> F64:
     """C from ``dm[k] = ∂M/∂ξ_k``: ``C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) ξ̇_k``."""
     t1 = np.einsum("kij,k->ij", dm, xi_dot)
     t2 = np.einsum("jik,k->ij", dm, xi_dot)
@@ -129,7 +130,7 @@ def reflected_rotor_inertia_kg_m2(vehicle: Vehicle) -> F64:
     return np.full(len(vehicle.arm.links), s.rotor_inertia_kg_m2 * s.gear_ratio**2)
 
 
-def _check_vec(name: str, v: ArrayLike, n: int) -> NDArray[np.generic]:
+def _check_vec(name: str, v: ArrayLike, n: int) -> NDArray[Any]:
     a = np.asarray(v)
     if a.shape != (n,):
         raise ValueError(f"{name}: expected shape ({n},), got {a.shape}")
@@ -159,7 +160,7 @@ class UamDynamics:
         arm = reflected_rotor_inertia_kg_m2(vehicle) if rotor_inertia else None
         return cls(geom, BaseInertia.from_vehicle(vehicle), arm)
 
-    def _jacobians(self, xi: NDArray[np.generic]) -> tuple[list[tuple[float, NDArray[np.generic], NDArray[np.generic], NDArray[np.generic]]], NDArray[np.generic]]:
+    def _jacobians(self, xi: NDArray[Any]) -> tuple[list[tuple[float, NDArray[Any], NDArray[Any], NDArray[Any]]], NDArray[Any]]:
         """(mass, A, B, inertia in body axes) per rigid body, and R."""
         dim = self.n_dof
         phi, theta, psi = xi[3], xi[4], xi[5]
@@ -187,7 +188,7 @@ class UamDynamics:
             bodies.append((link.mass_kg, a, b, rk @ link.inertia_com_kg_m2 @ rk.T))
         return bodies, r
 
-    def _mass_matrix_any(self, xi: NDArray[np.generic]) -> NDArray[np.generic]:
+    def _mass_matrix_any(self, xi: NDArray[Any]) -> NDArray[Any]:
         bodies, _ = self._jacobians(xi)
         m = np.zeros((self.n_dof, self.n_dof), dtype=np.result_type(xi, np.float64))
         for mass, a, b, inertia in bodies:
@@ -340,8 +341,10 @@ class ArmDynamics:
         self._com_local = np.array([lk.com_m for lk in geometry.links])
         self._inertia_local = np.array([lk.inertia_com_kg_m2 for lk in geometry.links])
         self._mass_list = [float(lk.mass_kg) for lk in geometry.links]
-        self._com_tuples = [tuple(float(x) for x in lk.com_m) for lk in geometry.links]
-        self._inertia_tuples = [tuple(tuple(float(x) for x in row) for row in lk.inertia_com_kg_m2) for lk in geometry.links]
+        self._com_tuples = [_v3(lk.com_m) for lk in geometry.links]
+        self._inertia_tuples: list[Mat3] = [
+            (_v3(lk.inertia_com_kg_m2[0]), _v3(lk.inertia_com_kg_m2[1]), _v3(lk.inertia_com_kg_m2[2])) for lk in geometry.links
+        ]
         self._fast = (
             _YawPitchPitchArm(geometry, self.armature_kg_m2, self.gravity_m_s2)
             if _YawPitchPitchArm.applies(geometry)
@@ -356,7 +359,7 @@ class ArmDynamics:
     def with_payload(self, payload_kg: float) -> ArmDynamics:
         return ArmDynamics(self.geometry.with_payload(payload_kg), self.armature_kg_m2, self.gravity_m_s2)
 
-    def _mass_matrix_any(self, q: NDArray[np.generic]) -> NDArray[np.generic]:
+    def _mass_matrix_any(self, q: NDArray[Any]) -> NDArray[Any]:
         f = forward_kinematics(self.geometry, q)
         n = self.n_joints
         m = np.zeros((n, n), dtype=f.rotations.dtype)
@@ -470,15 +473,19 @@ class ArmDynamics:
         qdd = _check_vec("qdd_rad_s2", qdd_rad_s2, n).astype(float).tolist()
         g = self._level_gravity_frd if gravity_frd_m_s2 is None else np.asarray(gravity_frd_m_s2, dtype=float)
         geom = self.geometry
-        w = tuple(float(x) for x in np.asarray(omega0, dtype=float))
-        al = tuple(float(x) for x in np.asarray(alpha0, dtype=float))
+        w = _v3(omega0)
+        al = _v3(alpha0)
         acc = np.asarray(accel0, dtype=float)
         # Gravity as an upward acceleration of the base: every link's weight comes out of m·a.
         a_o = (float(acc[0] - g[0]), float(acc[1] - g[1]), float(acc[2] - g[2]))
         rot: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         o_prev = (0.0, 0.0, 0.0)
-        o = tuple(float(x) for x in geom.mount_frd_m)
-        origins, axes, coms, forces, moments = [], [], [], [], []
+        o = _v3(geom.mount_frd_m)
+        origins: list[Vec3] = []
+        axes: list[Vec3] = []
+        coms: list[Vec3] = []
+        forces: list[Vec3] = []
+        moments: list[Vec3] = []
         for k in range(n):
             if k > 0:
                 length = float(geom.link_lengths_m[k - 1])
@@ -525,6 +532,11 @@ class ArmDynamics:
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+def _v3(v: ArrayLike) -> Vec3:
+    a = np.asarray(v, dtype=float)
+    return (float(a[0]), float(a[1]), float(a[2]))
 
 
 def _add(a: Vec3, b: Vec3) -> Vec3:

@@ -25,13 +25,14 @@ All functions are pure and accept real or complex arrays (complex-step different
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uamctl.model.vehicle import Vehicle
 
-Array = NDArray[np.generic]
+Array = NDArray[Any]
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,6 +15,7 @@ are printed for the report.
 import numpy as np
 from arm_sim import pick_trajectory, simulate
 
+from uamctl.analysis.metrics import iae, itae
 from uamctl.control.arm.registry import make_arm_law
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.vehicle import load_vehicle
@@ -28,9 +29,10 @@ def _runs(plant):
 
 
 def _report(title, runs):
-    print(f"\n{title}")
+    print(f"\n{title}  (per joint 1/2/3, seed 002 Table 2 indices)")
     for name, r in runs.items():
-        print(f"  {name:9s} RMS {np.array2string(r.rms, precision=5)} rad   IADU {np.array2string(r.iadu, precision=1)} N·m")
+        print(f"  {name:9s} RMS {np.array2string(r.rms, precision=5)} rad  IAE {np.array2string(iae(r.t, r.error), precision=4)}"
+              f"  ITAE {np.array2string(itae(r.t, r.error), precision=4)}  IADU {np.array2string(r.iadu, precision=1)} N·m")
 
 
 def test_nominal_plant_with_seed002_disturbance():
@@ -60,3 +62,20 @@ def test_plant_heavier_than_the_model_with_payload():
     stiff = simulate(make_arm_law("ntsmc", ARM, {"zeta": 100.0}), plant, TRAJ)
     print(f"  ntsmc ζ=100 RMS {np.array2string(stiff.rms, precision=5)} rad")
     assert stiff.rms.mean() < 0.005
+
+
+def test_with_encoder_quantization_and_the_kalman_filter():
+    """Realistic sensing (XL430 0.088° ticks, velocity from the KF): the barrier law's edge under
+    perfect velocity mostly disappears and it varies its input more than NTSMC."""
+    from uamctl.estimation.kalman import ENCODER_TICK_RAD, KalmanVelocity
+
+    def quant(q):
+        return np.round(q / ENCODER_TICK_RAD) * ENCODER_TICK_RAD
+
+    runs = {name: simulate(make_arm_law(name, ARM), ARM, TRAJ, measure=quant, estimator=KalmanVelocity(3))
+            for name in ("ntsmc", "abstgsmc", "ctc", "pid")}
+    _report("nominal plant, quantized position, KF velocity", runs)
+    rms = {k: r.rms.mean() for k, r in runs.items()}
+    assert max(rms["ntsmc"], rms["abstgsmc"]) < 0.005
+    assert max(rms["ntsmc"], rms["abstgsmc"]) < min(rms["pid"], rms["ctc"])
+    assert runs["abstgsmc"].iadu.sum() > runs["ntsmc"].iadu.sum()
