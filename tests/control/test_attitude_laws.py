@@ -119,7 +119,7 @@ def test_pid_attitude_matches_px4_attitude_p():
     law.reset()
     cmd = law.update(AttitudeState(quat_from_euler(-0.1, 0.0, 0.0), (0.0, 0.0, 0.0)), HOLD, 0.004)
     e = 4.0 * 2 * math.sin(0.05)
-    assert cmd.angular_acceleration_frd_rad_s2[0] == pytest.approx(250.0 * 0.15 * e)
+    assert cmd.angular_acceleration_frd_rad_s2[0] == pytest.approx(law.gains.torque_authority_rad_s2[0] * 0.15 * e)
     assert law.status().integral[0] == pytest.approx(0.2 * e * 0.004 * (1 - (e / math.radians(400)) ** 2))
 
 

@@ -47,11 +47,16 @@ from uamctl.control.types import (
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class AttitudePlant:
-    """The rigid body the attitude law commands (defaults: ``vehicle_default.toml`` + stowed arm)."""
+    """The rigid body the attitude law commands.
+
+    Default inertia: airframe + landing gear about the body origin for ``vehicle_default.toml``
+    (``uamctl.model.dynamics.BaseInertia``, 0.02475 / 0.02475 / 0.04070 kg·m²); the arm is not in
+    it, it enters as ``AttitudeState.disturbance_torque_frd_nm`` (``uamctl.model.feedforward``).
+    """
 
     inertia_kg_m2: tuple[float, float, float] = param(
-        (0.024, 0.024, 0.039), unit="kg·m²", lo=1e-5, hi=10.0,
-        doc="principal inertia (x, y, z) of the flying vehicle incl. the stowed arm",
+        (0.02475, 0.02475, 0.0407), unit="kg·m²", lo=1e-5, hi=10.0,
+        doc="principal inertia (x, y, z) about the body origin, arm excluded",
     )
     max_torque_nm: tuple[float, float, float] = param(
         (2.0, 2.0, 0.25), unit="N·m", lo=1e-4, hi=100.0,

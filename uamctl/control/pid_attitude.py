@@ -17,7 +17,7 @@ Output: PX4's normalized torque becomes an angular acceleration through the vehi
 ``torque_authority_rad_s2`` (rad/s² per unit of normalized torque). Default: PX4's normalized
 pseudo-inverse mix on ``vehicle_default.toml``'s rotors (``sitl.px4.control_allocator``) turns a
 unit roll/pitch torque into 6.0 N·m and a unit yaw torque into 0.768 N·m; over the inertia of
-``AttitudePlant`` that is (250, 250, 19.7) rad/s². Re-derive it for another vehicle. ``torque = J·α`` clamped to the plant's limits.
+``AttitudePlant`` that is (242, 242, 18.9) rad/s². Re-derive it for another vehicle. ``torque = J·α`` clamped to the plant's limits.
 No gyroscopic or disturbance compensation (PX4 has none): the integrator does that work.
 """
 
@@ -60,7 +60,7 @@ class PidAttitudeGains:
     rate_int_lim: tuple[float, float, float] = param((0.3, 0.3, 0.3), lo=0.0, hi=5.0, doc="MC_RR_INT_LIM, MC_PR_INT_LIM, MC_YR_INT_LIM")
     dgyro_cutoff_hz: float = param(20.0, unit="Hz", lo=0.1, hi=1000.0, doc="IMU_DGYRO_CUTOFF (D-term derivative low-pass)")
     yaw_torque_cutoff_hz: float = param(2.0, unit="Hz", lo=0.0, hi=100.0, doc="MC_YAW_TQ_CUTOFF (0 = off)")
-    torque_authority_rad_s2: tuple[float, float, float] = param((250.0, 250.0, 19.7), unit="rad/s²", lo=0.01, hi=1e4, doc="angular acceleration of a unit normalized torque")
+    torque_authority_rad_s2: tuple[float, float, float] = param((242.0, 242.0, 18.9), unit="rad/s²", lo=0.01, hi=1e4, doc="angular acceleration of a unit normalized torque")
     plant: AttitudePlant = field(default_factory=AttitudePlant)
 
 

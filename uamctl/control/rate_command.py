@@ -13,8 +13,8 @@ realised by
     ω_cmd = ω + τ_r ∘ α
 
 (no state; PX4's rate integrator still removes what the model misses). Defaults: PX4's MC_*RATE
-defaults on the default vehicle (authority (250, 250, 19.7) rad/s², see ``pid_attitude``) give
-τ_r = (0.047, 0.047, 0.25) s; the rotor lag (45 ms) and PX4's yaw torque low-pass
+defaults on the default vehicle (authority (242, 242, 18.9) rad/s², see ``pid_attitude``) give
+τ_r = (0.0475, 0.0475, 0.265) s; the rotor lag (45 ms) and PX4's yaw torque low-pass
 (``MC_YAW_TQ_CUTOFF``) add phase lag, not gain, and are left out of τ_r.
 
 **Not offered: integrating α** (``ω_cmd ← ω_cmd + α·dt`` with a leash as anti-windup). It was
@@ -57,7 +57,7 @@ def px4_rate_time_constant(rate_p: float, rate_d: float, rate_k: float, authorit
 @dataclass(frozen=True, slots=True, kw_only=True)
 class RateCommandGains:
     time_constant_s: tuple[float, float, float] = param(
-        (0.047, 0.047, 0.25), unit="s", lo=0.001, hi=5.0,
+        (0.0475, 0.0475, 0.265), unit="s", lo=0.001, hi=5.0,
         doc="τ_r per axis: PX4 defaults on the default vehicle (px4_rate_time_constant); identify on the vehicle",
     )
     rate_max_rad_s: tuple[float, float, float] = param(

@@ -19,6 +19,7 @@ from typing import Any
 from uamctl.config.schema import ConfigError, load_section
 from uamctl.control.bsc import Bsc, BscGains
 from uamctl.control.ftsmc import Ftsmc, FtsmcGains
+from uamctl.control.generalized import GENERALIZED_LAWS
 from uamctl.control.gftsmc import Gftsmc, GftsmcGains
 from uamctl.control.ibssmc import Ibssmc, IbssmcGains
 from uamctl.control.iohtc import Iohtc, IohtcGains
@@ -26,7 +27,7 @@ from uamctl.control.pid_attitude import PidAttitude, PidAttitudeGains
 from uamctl.control.pid_position import PidPosition, PidPositionGains
 from uamctl.control.smc import AdaptiveSmc, SmcGains
 from uamctl.control.ttc import Ttc, TtcGains
-from uamctl.control.types import AttitudeLaw, PositionLaw
+from uamctl.control.types import AttitudeLaw, GeneralizedLaw, PositionLaw
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +81,13 @@ def make_position_law(name: str, gains: Any = None) -> PositionLaw:
 def make_attitude_law(name: str, gains: Any = None) -> AttitudeLaw:
     entry = _entry(ATTITUDE_LAWS, "attitude", name)
     return entry.factory(_gains(entry, "attitude", name, gains))
+
+
+def make_generalized_law(name: str, gains: Any = None) -> GeneralizedLaw:
+    """Seed 000's laws over ξ for the paper-level study (``uamctl.control.generalized``)."""
+    table = {k: LawEntry(g, f, "") for k, (g, f) in GENERALIZED_LAWS.items()}
+    entry = _entry(table, "generalized", name)
+    return entry.factory(_gains(entry, "generalized", name, gains))
 
 
 def load_gains_file(path: str | Path, kind: str, name: str) -> Any:

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from uamctl.config.schema import param
 from uamctl.control.rotation import quat_from_matrix_columns, quat_rotate_inverse
 from uamctl.control.types import AttitudeReference, QuatWxyz, Vec3
+from uamctl.model.vehicle import Vehicle
 
 G_M_S2 = 9.80665
 
@@ -73,9 +74,16 @@ class ThrustCurve:
         self.params = params or ThrustCurveParams()
 
     @classmethod
-    def from_vehicle(cls, vehicle: object, thr_mdl_fac: float | None = None, **kw: object) -> ThrustCurve:
-        """From ``uamctl.model.vehicle.Vehicle``; ``thr_mdl_fac`` defaults to the rotor's own a."""
-        rotors = vehicle.rotors  # type: ignore[attr-defined]
+    def from_vehicle(
+        cls,
+        vehicle: Vehicle,
+        thr_mdl_fac: float | None = None,
+        battery_compensation: bool = False,
+        battery_reference_v: float = 16.0,
+    ) -> ThrustCurve:
+        """From the vehicle TOML; ``thr_mdl_fac`` defaults to the rotor's own a (what
+        ``firmware_params`` sets), pass PX4's actual THR_MDL_FAC if it differs."""
+        rotors = vehicle.rotors
         a = rotors.thrust_curve_quadratic
         return cls(
             ThrustCurveParams(
@@ -83,7 +91,8 @@ class ThrustCurve:
                 max_thrust_per_rotor_n=rotors.max_thrust_n,
                 rotor_curve_quadratic=a,
                 thr_mdl_fac=a if thr_mdl_fac is None else thr_mdl_fac,
-                **kw,  # type: ignore[arg-type]
+                battery_compensation=battery_compensation,
+                battery_reference_v=battery_reference_v,
             )
         )
 

@@ -16,16 +16,13 @@ desired`` everywhere. Laws are pure: no clock, no I/O, no globals; ``dt_s`` is p
 
 Feed-forward from the UAM model (arm centre-of-mass shift and reaction wrench) enters through
 ``TranslationalState.disturbance_acceleration_ned_m_s2`` and
-``AttitudeState.disturbance_torque_frd_nm``: the glue evaluates the model (``uamctl.model``) and
-passes the numbers, so no law imports the model. The glue's mapping is:
-
-* ``disturbance_acceleration_ned_m_s2 = F_arm_on_body_ned / m_total − d²(R·r_com)/dt²`` — the
-  arm's reaction force on the body divided by the flying mass (body + arm + payload), plus, when
-  the controlled point is the body origin and not the system CoM, the CoM-offset term;
-* ``disturbance_torque_frd_nm = τ_arm_on_body_frd + r_com_frd × (Rᵀ·m_arm·g·e_z)`` — the arm's
-  reaction torque about the body origin plus the gravity torque of the shifted CoM.
-
-Both default to zero (a bare quadrotor). Laws subtract them (a known matched disturbance).
+``AttitudeState.disturbance_torque_frd_nm``: the glue evaluates
+``uamctl.model.feedforward.ArmFeedForwardModel.evaluate(...)`` (whose ``ArmFeedForward`` carries
+exactly these two fields, derived from the body's Newton-Euler equations with the arm's reaction
+wrench) and passes the numbers, so no law imports the model. With them the position laws use the
+flying mass (body + arm + payload) through the thrust conversion, and the attitude laws use the
+airframe's inertia about the body origin (``AttitudePlant`` default). Both default to zero (a bare
+quadrotor, or a glue without the model). Laws subtract them (a known matched disturbance).
 """
 
 from __future__ import annotations
