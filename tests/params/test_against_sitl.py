@@ -1,0 +1,85 @@
+"""The params tool against the SITL's own parameter server (another helper's PX4 emulation),
+booted from firmware_params/uam_s500_xl430.params, over real UDP on 127.0.0.1."""
+
+from __future__ import annotations
+
+import os
+import selectors
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from uamctl.cli.main import main
+from uamctl.params.qgc_file import load_params_file
+
+ROOT = Path(__file__).resolve().parents[2]
+PARAMS = ROOT / "firmware_params" / "uam_s500_xl430.params"
+
+
+def _free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.fixture
+def sitl_api_port():
+    pytest.importorskip("mujoco", reason="the SITL needs the sim extra (MuJoCo)")
+    api, gcs = _free_udp_port(), _free_udp_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uamctl", "sitl", "--params", str(PARAMS), "--api-port", str(api),
+         "--api-local-port", "0", "--gcs-port", str(gcs), "--gcs-local-port", "0", "--duration", "60"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        deadline = time.monotonic() + 30
+        out = b""
+        while b"api: udp" not in out:
+            if time.monotonic() > deadline:
+                pytest.fail("SITL did not start in 30 s:\n" + out.decode(errors="replace"))
+            if sel.select(timeout=0.5):
+                chunk = os.read(proc.stdout.fileno(), 4096)
+                if not chunk:
+                    break
+                out += chunk
+            elif proc.poll() is not None:
+                break
+        if b"api: udp" not in out:
+            pytest.skip("the SITL could not start here:\n" + out.decode(errors="replace"))
+        yield api
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
+def test_check_apply_pull_against_the_sitl(sitl_api_port, tmp_path, capsys) -> None:
+    uri = f"udpin://127.0.0.1:{sitl_api_port}"
+    assert main(["params", "check", "--connect", uri, "--deadline", "30", str(PARAMS)]) == 0
+    assert "56 parameters in" in capsys.readouterr().out          # the SITL booted from the file
+    changed = tmp_path / "changed.params"
+    text = PARAMS.read_text().replace("COM_OF_LOSS_T\t0.500000000000000000", "COM_OF_LOSS_T\t0.800000011920928955")
+    text = text.replace("MAV_1_RATE\t0\t6", "MAV_1_RATE\t20000\t6")
+    changed.write_text(text)
+    assert main(["params", "check", "--connect", uri, str(changed)]) == 1
+    assert "2 differ" in capsys.readouterr().out
+    assert main(["params", "apply", "--connect", uri, str(changed)]) == 0
+    out = capsys.readouterr().out
+    assert "set 2 of 2 parameters (each echo verified)" in out
+    assert "reboot the autopilot for these to take effect: MAV_1_RATE" in out
+    assert main(["params", "check", "--connect", uri, str(changed)]) == 0
+    pulled = tmp_path / "pulled.params"
+    assert main(["params", "pull", "--connect", uri, str(pulled)]) == 0
+    capsys.readouterr()
+    v = load_params_file(pulled, allow_unknown=True).values()
+    assert v["COM_OF_LOSS_T"] == pytest.approx(0.8) and v["MAV_1_RATE"] == 20000 and v["MAV_1_CONFIG"] == 102
