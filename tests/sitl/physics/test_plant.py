@@ -467,3 +467,40 @@ def test_rotor_gyroscopic_torque(vehicle):
     assert h_up > 0.01
     assert tau_flu[1] == pytest.approx(omega_flu[0] * h_up, rel=0.05)
     assert abs(tau_flu[2]) < 1e-12
+
+
+def test_pick_from_the_pedestal_and_lift(vehicle):
+    """Jaws close on the payload resting on its pedestal (gravity on, contacts), it is welded, and
+    lifting it costs exactly its weight: a = (F - m_p·g) / (M + m_p)."""
+    p = Plant(vehicle)
+    d = p.data
+    # body placed so the open jaws surround the payload on its pedestal, arm straight down
+    p.reset(position_ned_m=(*vehicle.payload.position_ned_m[:2], -0.71), joint_rad=STRAIGHT_DOWN)
+    weight = p.total_mass_kg() * GRAVITY_M_S2
+    d.qfrc_applied[2] = weight  # a crane holds the vehicle (free-joint world z, up)
+    closing = -6.0 if vehicle.arm.gripper.closed_position_tick < vehicle.arm.gripper.open_position_tick else 6.0
+    p.set_servo_voltages([0.0, 0.0, 0.0, closing])
+    p.advance(300)
+    t = p.truth()
+    assert t.payload_attached
+    np.testing.assert_allclose(t.payload_position_ned_m[:2], vehicle.payload.position_ned_m[:2], atol=2e-3)
+    extra_n = 2.0
+    d.qfrc_applied[2] = weight + extra_n
+    p.advance(200)
+    t0, v0 = p.time_s, p.truth().velocity_ned_m_s[2]
+    p.advance(200)
+    t = p.truth()
+    accel_up = -(t.velocity_ned_m_s[2] - v0) / (t.time_s - t0)
+    mp = vehicle.payload.mass_kg
+    expected = (extra_n - mp * GRAVITY_M_S2) / (p.total_mass_kg() + mp)
+    assert accel_up == pytest.approx(expected, rel=0.05)
+    assert t.payload_attached and t.payload_position_ned_m[2] < -vehicle.payload.pedestal_height_m - 0.5 * vehicle.payload.height_m - 0.01
+
+
+def test_payload_rests_on_its_pedestal(vehicle):
+    p = Plant(vehicle)
+    start = p.truth().payload_position_ned_m.copy()
+    p.advance(3000)
+    np.testing.assert_allclose(p.truth().payload_position_ned_m, start, atol=1e-3)
+    top = -(vehicle.payload.pedestal_height_m + 0.5 * vehicle.payload.height_m)
+    assert start[2] == pytest.approx(top, abs=1e-9)
