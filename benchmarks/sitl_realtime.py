@@ -84,8 +84,10 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0) -> tuple[flo
             sim.endpoints[0].server.data_to_send()
     wall = time.perf_counter() - t0
     truth = sim.truth
+    est = sim.telemetry.estimate
+    # z in the estimator's frame (origin where the vehicle booted), the frame of the setpoint.
     summary = {"mode_ack": int(r1.result), "arm_ack": int(r2.result), "nav_state": int(stack.status().nav_state),
-               "armed": stack.status().armed, "z_m": float(truth.position_ned_m[2]),
+               "armed": stack.status().armed, "z_m": float(est.position_ned_m[2]),
                "joint_rad": [round(float(q), 3) for q in truth.joint_position_rad]}
     rt.close()
     return wall, summary
