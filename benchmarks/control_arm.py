@@ -75,7 +75,9 @@ def main() -> None:
         lambda i: ff.evaluate(qs[i % k], vs[i % k], acc[i % k], quat, (0.1, -0.2, 0.05)))
     results["model/uam_M"] = measure(lambda i: uam.mass_matrix(xis[i % k]), 1000)
     results["model/uam_C (Christoffel, complex step)"] = measure(lambda i: uam.coriolis_matrix(xis[i % k], xids[i % k]), 300)
-    results["model/uam_G"] = measure(lambda i: uam.gravity_vector(xis[i % k]), 1000)
+    results["model/uam_G (Newton-Euler)"] = measure(lambda i: uam.gravity_vector(xis[i % k]))
+    results["model/uam_Cxi_dot+G (Newton-Euler)"] = measure(lambda i: uam.bias(xis[i % k], xids[i % k]))
+    results["model/uam_G (Jacobian sum)"] = measure(lambda i: uam.gravity_vector_general(xis[i % k]), 1000)
     for est in (BackwardEuler(3), KalmanVelocity(3), LevantDifferentiator(3)):
         results[f"estimator/{est.name}"] = measure(lambda i, est=est: est.update(qs[i % k], 0.005))
 

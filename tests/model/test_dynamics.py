@@ -225,3 +225,15 @@ def test_sitl_mjcf_against_our_vehicle_derived_model(sitl_model):
     print(f"vehicle-derived vs SITL MJCF: M rel {worst_m:.2e}, bias rel {worst_b:.2e}")
     assert worst_m < 2e-3
     assert worst_b < 2e-3
+
+
+def test_newton_euler_bias_equals_the_christoffel_bias():
+    dyn = UamDynamics.from_vehicle(V, payload_kg=0.15)
+    rng = np.random.default_rng(31)
+    for _ in range(10):
+        xi, xid = _random_state(rng)
+        xidd = rng.uniform(-4, 4, 9)
+        np.testing.assert_allclose(dyn.bias(xi, xid), dyn.bias_general(xi, xid), atol=1e-12)
+        np.testing.assert_allclose(dyn.gravity_vector(xi), dyn.gravity_vector_general(xi), atol=1e-12)
+        np.testing.assert_allclose(dyn.coriolis_force(xi, xid), dyn.coriolis_matrix(xi, xid) @ xid, atol=1e-12)
+        np.testing.assert_allclose(dyn.inverse_dynamics(xi, xid, xidd), dyn.mass_matrix(xi) @ xidd + dyn.bias(xi, xid), atol=1e-12)

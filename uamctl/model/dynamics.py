@@ -22,6 +22,9 @@ How it is computed (exact, no finite differences):
   complex-step differentiation (``Im M(ξ + i h e_k) / h``, ``h = 1e-30``), which is exact to
   machine precision because ``M`` is an analytic function. With the Christoffel form,
   ``Ṁ − 2C`` is skew-symmetric (tested against a finite-difference ``Ṁ``).
+* ``C ξ̇``, ``G`` and the inverse dynamics ``M ξ̈ + C ξ̇ + G`` — what a law evaluates every step
+  — by floating-base recursive Newton-Euler (:meth:`UamDynamics.inverse_dynamics`), equal to
+  the Christoffel/Jacobian forms to 1e-12 (tested) and ~30× cheaper.
 
 Arm only (:class:`ArmDynamics`): the joints with the body held still (hover), gravity in body
 axes (level by default): ``M(q) q̈ + C(q, q̇) q̇ + g(q) = τ_joint``. ``M``, ``g`` by the same
@@ -78,6 +81,16 @@ def euler_rate_matrix(phi: ArrayLike, theta: ArrayLike) -> NDArray[Any]:
     cp, sp, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
     z, o = 0.0 * cp, 1.0 + 0.0 * cp
     return np.array([[o, z, -st], [z, cp, sp * ct], [z, -sp, cp * ct]])
+
+
+def _euler_rate_matrix_dot(phi: float, theta: float, phi_dot: float, theta_dot: float) -> F64:
+    """``Ẇ`` for the ZYX Euler-rate matrix of :func:`euler_rate_matrix`."""
+    sp, cp, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+    return np.array([
+        [0.0, 0.0, -ct * theta_dot],
+        [0.0, -sp * phi_dot, cp * ct * phi_dot - sp * st * theta_dot],
+        [0.0, -cp * phi_dot, -sp * ct * phi_dot - cp * st * theta_dot],
+    ])
 
 
 def _skew(v: NDArray[Any]) -> NDArray[Any]:
@@ -153,6 +166,11 @@ class UamDynamics:
         self.armature_kg_m2 = np.zeros(n) if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
         self.gravity_m_s2 = float(gravity_m_s2)
         self.n_dof = 6 + n
+        self._arm = ArmDynamics(geometry, self.armature_kg_m2, self.gravity_m_s2)
+        self._g_gen = self.gravity_m_s2
+        self._cb = _v3(base.com_frd_m)
+        ib = base.inertia_com_kg_m2
+        self._ib: Mat3 = (_v3(ib[0]), _v3(ib[1]), _v3(ib[2]))
 
     @classmethod
     def from_vehicle(cls, vehicle: Vehicle, payload_kg: float = 0.0, rotor_inertia: bool = True) -> UamDynamics:
@@ -217,8 +235,8 @@ class UamDynamics:
         xd = _check_vec("xi_dot", xi_dot, self.n_dof).astype(float)
         return _christoffel_c(self.mass_matrix_derivatives(xi), xd)
 
-    def gravity_vector(self, xi: ArrayLike) -> F64:
-        """``G(ξ) = ∂V/∂ξ``."""
+    def gravity_vector_general(self, xi: ArrayLike) -> F64:
+        """``G(ξ) = ∂V/∂ξ`` by the Jacobian sum (the Newton-Euler path's reference)."""
         x = _check_vec("xi", xi, self.n_dof).astype(float)
         bodies, _ = self._jacobians(x)
         g = np.zeros(self.n_dof)
@@ -226,10 +244,69 @@ class UamDynamics:
             g -= self.gravity_m_s2 * mass * a[2]
         return g
 
+    def bias_general(self, xi: ArrayLike, xi_dot: ArrayLike) -> F64:
+        """``C(ξ, ξ̇) ξ̇ + G(ξ)`` from the Christoffel ``C`` (the Newton-Euler path's reference)."""
+        xd = np.asarray(xi_dot, dtype=float)
+        return self.coriolis_matrix(xi, xd) @ xd + self.gravity_vector_general(xi)
+
+    def inverse_dynamics(self, xi: ArrayLike, xi_dot: ArrayLike, xi_ddot: ArrayLike, *, gravity: bool = True) -> F64:
+        """``M ξ̈ + C ξ̇ + G`` by floating-base Newton-Euler (one pass, ~30× cheaper than M).
+
+        Body motion from the Euler coordinates: ``ω = W Θ̇``, ``α = W Θ̈ + Ẇ Θ̇``, origin
+        acceleration ``Rᵀ p̈`` (FRD). The arm's pass gives the joint torques and the wrench the
+        body exerts on the arm; the airframe's own Newton-Euler about the origin is added, and the
+        total body wrench is mapped to ``ξ``'s generalized forces: ``R F`` (world force) and
+        ``Wᵀ N`` (Euler-angle torques).
+        """
+        x = _check_vec("xi", xi, self.n_dof).astype(float)
+        xd = _check_vec("xi_dot", xi_dot, self.n_dof).astype(float)
+        xdd = _check_vec("xi_ddot", xi_ddot, self.n_dof).astype(float)
+        # Plain floats: at 3-vectors numpy's per-call cost exceeds the arithmetic.
+        phi, theta, psi = float(x[3]), float(x[4]), float(x[5])
+        sp, cp, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        ss, cs = math.sin(psi), math.cos(psi)
+        r: Mat3 = (
+            (ct * cs, sp * st * cs - cp * ss, cp * st * cs + sp * ss),
+            (ct * ss, sp * st * ss + cp * cs, cp * st * ss - sp * cs),
+            (-st, sp * ct, cp * ct),
+        )
+        w: Mat3 = ((1.0, 0.0, -st), (0.0, cp, sp * ct), (0.0, -sp, cp * ct))
+        pd, td = float(xd[3]), float(xd[4])
+        wd: Mat3 = (
+            (0.0, 0.0, -ct * td),
+            (0.0, -sp * pd, cp * ct * pd - sp * st * td),
+            (0.0, -cp * pd, -sp * ct * pd - cp * st * td),
+        )
+        rt = _transpose(r)
+        eul_d = _v3(xd[3:6])
+        omega = _matvec(w, eul_d)
+        alpha = _add(_matvec(w, _v3(xdd[3:6])), _matvec(wd, eul_d))
+        acc = _matvec(rt, _v3(xdd[0:3]))
+        g_frd = (rt[0][2] * self._g_gen, rt[1][2] * self._g_gen, rt[2][2] * self._g_gen) if gravity else (0.0, 0.0, 0.0)
+        tau_j, f_arm, n_arm, _mc = self._arm._rnea(x[6:], xd[6:], xdd[6:], g_frd, omega, alpha, acc)
+        c, ib, mb = self._cb, self._ib, self.base.mass_kg
+        f_base = _scale(_sub(_add(acc, _add(_cross(alpha, c), _cross(omega, _cross(omega, c)))), g_frd), mb)
+        n_base = _add(_add(_matvec(ib, alpha), _cross(omega, _matvec(ib, omega))), _cross(c, f_base))
+        f_tot = _add(f_base, _v3(f_arm))
+        n_tot = _add(n_base, _v3(n_arm))
+        out = np.empty(self.n_dof)
+        out[0:3] = _matvec(r, f_tot)
+        out[3:6] = _matvec(_transpose(w), n_tot)
+        out[6:] = tau_j
+        return out
+
+    def gravity_vector(self, xi: ArrayLike) -> F64:
+        """``G(ξ) = ∂V/∂ξ``."""
+        z = np.zeros(self.n_dof)
+        return self.inverse_dynamics(xi, z, z)
+
+    def coriolis_force(self, xi: ArrayLike, xi_dot: ArrayLike) -> F64:
+        """``C(ξ, ξ̇) ξ̇`` without forming ``C``."""
+        return self.inverse_dynamics(xi, xi_dot, np.zeros(self.n_dof), gravity=False)
+
     def bias(self, xi: ArrayLike, xi_dot: ArrayLike) -> F64:
         """``C(ξ, ξ̇) ξ̇ + G(ξ)``."""
-        xd = np.asarray(xi_dot, dtype=float)
-        return self.coriolis_matrix(xi, xd) @ xd + self.gravity_vector(xi)
+        return self.inverse_dynamics(xi, xi_dot, np.zeros(self.n_dof))
 
     def kinetic_energy_j(self, xi: ArrayLike, xi_dot: ArrayLike) -> float:
         xd = np.asarray(xi_dot, dtype=float)
