@@ -22,7 +22,8 @@ What is in the model (names are part of the interface; ``Plant`` and tests look 
   before writing ``ctrl``). The site gear ``(0, 0, 1, 0, 0, -s·kQ/kT)`` adds the yaw drag torque
   ``kQ·ω² = (kQ/kT)·T``, ``s`` from ``Rotors.spin_directions()`` (+1 reacts about FRD +z, i.e.
   FLU −z). ``ctrlrange``/``actrange`` allow up to 2×max so a ``thrust_scale`` error fits.
-* ``landing_gear`` — rigid child body: four legs (``landing_gear.mass_kg`` spread over them) and
+* ``landing_gear`` — rigid child body: four legs (80 % of ``landing_gear.mass_kg`` along them,
+  20 % in the feet, so its CoM is ~0.58·height below the body origin, not at it) and
   foot spheres ``foot0..foot3`` whose bottoms are ``landing_gear.height_m`` below the body origin,
   each inside a site of the same name with a ``touch`` sensor ``foot<k>`` (normal force, N).
 * sensors (in this order): ``accel`` (accelerometer at ``imu``, FLU, includes gravity reaction:

@@ -2,7 +2,7 @@
 
 Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only this)::
 
-    plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=Disturbances())
+    plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=None)  # None = Disturbances()
     plant.reset(position_ned_m=(0, 0, 0), yaw_rad=0.0, joint_rad=None)  # None = home pose
     plant.set_motor_commands(u, armed=True)     # (4,) normalized 0..1, PX4 order 0 FR 1 RL 2 FL 3 RR
     plant.set_servo_voltages(v)                 # (n_servos,) terminal volts, servo-ID order
@@ -17,8 +17,15 @@ Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only thi
     plant.fail_motor(i, thrust_scale=0.0)       # thrust loss of one motor (1.0 = restore)
     plant.set_joint_load(servo_index, torque_nm)  # external torque on one servo output (stall)
     plant.set_point_mass(slot, mass_kg, position_frd_m)  # mass on the frame (slots: config + 2)
-    plant.attach_payload()  /  plant.release_payload()
+    plant.attach_payload()  /  plant.release_payload()   # a grasp done / undone by fiat
+    plant.payload_attached, plant.on_ground(), plant.total_mass_kg(), plant.wind_ned_m_s
+    plant.rotor_thrust_n()
     plant.model, plant.data                     # the MuJoCo objects (read-only for others)
+    hover_command(vehicle, extra_mass_kg=0.0, thrust_scale=1.0) -> u   # equal-motor hover command
+    thrust_fraction(u, curve_quadratic, idle, armed) -> T/Tmax          # the ESC + rotor curve
+
+Errors: a wrong-shaped or non-finite input, an out-of-range index or a reset pose outside the
+joint limits or through the floor is the caller's bug and raises ``ValueError`` naming it.
 
 Servo order ("servo-ID order"): the arm joints as listed in the vehicle file (joint 1 yaw,
 joints 2-3 pitch; IDs 1, 2, 3 in the default vehicle) then the gripper (ID 4). A joint servo's
@@ -43,8 +50,8 @@ Step-function design (style.md §6): inputs are held between calls, ``advance(n)
 Updated once per ``advance`` (held over its ``n`` steps, so call it at the flight stack's rate):
 wind force ``KDV·w`` (steady + Ornstein-Uhlenbeck gust, exact discretisation, seeded) and the rotor
 gyroscopic torque ``−ω × h``, ``h = −Jr·Σ sᵢωᵢ·ẑ_FRD``, both through ``xfrc_applied``; joint loads
-through ``qfrc_applied``; the grasp check (weld on when the fingers have closed on the payload,
-off when they open). Not modelled: the rotor spin-up reaction torque ``Jr·ω̇``, blade flapping,
+through ``qfrc_applied``; the grasp check (weld on when the jaws have closed on the payload with
+it between them, off when they open past it). Not modelled: the rotor spin-up reaction torque ``Jr·ω̇``, blade flapping,
 ground effect, battery sag on thrust (the battery model is in ``sitl.sensors``).
 
 Truth timing: positions, velocities and attitude are at ``time_s``; the specific force and the
@@ -166,7 +173,6 @@ class Plant:
         for k, p in enumerate(slots):
             m.body_mass[self._mass_slots[k]] = p.mass_kg
         self._set_const()
-        self._n_config_masses = len(disturbances.point_masses)
         self._g_ground = gid("ground")
         self._g_feet = np.array([gid(f"foot{k}") for k in range(4)])
         self._eq_grasp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "grasp")
