@@ -68,7 +68,7 @@ def test_stale_telemetry_hands_to_px4_hold_and_stops_commanding():
     assert cut_at
     hist = core.manager.history
     fs = [h for h in hist if h.target is State.FAILSAFE_HOLD][0]
-    assert fs.time_s - cut_at[0] < 0.3  # position max age 0.2 s
+    assert fs.time_s - cut_at[0] < 0.35  # stale after 0.3 s
     sps = [t for t, m in sim.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
     assert max(sps) <= fs.time_s + 1e-9
     hold = [m for t, m in sim.received if m.get_type() == "COMMAND_LONG" and m.command == 176 and t >= fs.time_s]

@@ -227,14 +227,14 @@ def _att(px4, t_boot_ms):
     return px4.encode("attitude_quaternion", t_boot_ms, 1.0, 0.0, 0.0, 0.0, 0.1, 0.2, 0.3)
 
 
-def test_stream_late_degrades_and_recovers():
+def test_stream_late_warns_then_stale_degrades_and_recovers():
     cfg = LinkConfig(streams=(StreamRequest(name="ATTITUDE_QUATERNION", rate_hz=100.0),))
     client, px4, _ = connect(cfg)
     client.events()
     for k in range(50):
         client.receive_data(_att(px4, k * 10), k * 0.01)
     client.events()
-    # late after max(3/100, 0.1) = 0.1 s
+    # late (warning) after max(3/100, 0.1) = 0.1 s; stale (degraded) after stream_stale_s = 0.3 s
     assert client.streams.next_deadline() == pytest.approx(0.49 + 0.1)
     client.handle_timer(0.58)
     assert not [e for e in client.events() if isinstance(e, StreamLate)]
@@ -243,12 +243,28 @@ def test_stream_late_degrades_and_recovers():
     (late,) = [e for e in ev if isinstance(e, StreamLate)]
     assert late.name == "ATTITUDE_QUATERNION" and late.age_s == pytest.approx(0.11)
     assert late.measured_hz == pytest.approx(50.0)  # 50 arrivals in the last 1 s window
-    (deg,) = [e for e in ev if isinstance(e, LinkDegraded)]
+    assert not [e for e in ev if isinstance(e, LinkDegraded)] and not client.degraded
+    assert client.streams.next_deadline() == pytest.approx(0.49 + 0.3)
+    client.handle_timer(0.785)
+    assert not client.degraded
+    client.handle_timer(0.8)
+    (deg,) = [e for e in client.events() if isinstance(e, LinkDegraded)]
     assert deg.degraded and deg.late_streams == ("ATTITUDE_QUATERNION",)
     assert client.degraded
-    client.receive_data(_att(px4, 700), 0.7)
+    client.receive_data(_att(px4, 900), 0.9)
     ev = client.events()
     assert [type(e) for e in ev if not isinstance(e, Telemetry)] == [StreamRecovered, LinkDegraded]
+    assert not client.degraded
+
+
+def test_brief_gap_warns_without_degrading():
+    cfg = LinkConfig(streams=(StreamRequest(name="ATTITUDE_QUATERNION", rate_hz=100.0),))
+    client, px4, _ = connect(cfg)
+    client.receive_data(_att(px4, 0), 0.0)
+    client.handle_timer(0.15)
+    client.receive_data(_att(px4, 150), 0.2)
+    ev = client.events()
+    assert [type(e) for e in ev if not isinstance(e, Telemetry)] == [StreamLate, StreamRecovered]
     assert not client.degraded
 
 

@@ -114,7 +114,8 @@ class MavlinkClient:
         self._commands = CommandTracker(config.command_timeout_s, config.command_retries,
                                         config.in_progress_timeout_s, config.statustext_window_s)
         self.timesync = TimesyncEstimator()
-        self.streams = StreamMonitor(config.stream_late_factor, config.stream_min_late_s, config.stream_rate_window_s)
+        self.streams = StreamMonitor(config.stream_late_factor, config.stream_min_late_s, config.stream_rate_window_s,
+                                     config.stream_stale_s)
         self._stream_requests = []
         for req in config.streams:
             mid = message_id(req.name)
@@ -254,7 +255,7 @@ class MavlinkClient:
                                            s.measured_hz(now_s, self.streams.window_s)))
         for s in recovered:
             self._events.append(StreamRecovered(now_s, s.name))
-        late = self.streams.late_required()
+        late = self.streams.stale_required()
         if bool(late) != self.degraded:
             self.degraded = bool(late)
             self._events.append(LinkDegraded(now_s, self.degraded, late))

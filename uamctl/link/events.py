@@ -84,7 +84,7 @@ class StreamRecovered:
 
 @dataclass(frozen=True, slots=True)
 class LinkDegraded:
-    """Set when any required stream is late; cleared when all are back."""
+    """Set when any required stream is stale; cleared when all are back."""
 
     time_s: float
     degraded: bool

@@ -1,9 +1,12 @@
 """Per-stream real rate and age monitoring.
 
-A stream with a nominal rate ``r`` is *late* when its newest sample is older than
+A stream with a nominal rate ``r`` is *late* (a warning) when its newest sample is older than
 ``max(late_factor / r, min_late_s)`` (or, before its first sample, when that long has passed
-since it was requested plus one second of start-up grace). The link is *degraded* while any
-required stream is late. The measured rate is the count of arrivals in the last ``window_s``.
+since it was requested plus one second of start-up grace). It is *stale* when older than
+``max(that, stale_s)``; the link is *degraded* while any required stream is stale. Two
+thresholds because a loaded link (or a loaded SITL host) delivers 100 Hz streams with
+100 ms gaps now and then: worth a warning, not worth aborting a flight over. The measured rate
+is the count of arrivals in the last ``window_s``.
 """
 
 from __future__ import annotations
@@ -23,8 +26,11 @@ class StreamState:
     requested_s: float = math.nan
     last_s: float = math.nan
     count: int = 0
+    stale_after_s: float = math.inf
     late: bool = False
+    stale: bool = False
     late_events: int = 0
+    stale_events: int = 0
     arrivals: deque[float] = field(default_factory=deque)
 
     def age_s(self, now_s: float) -> float:
@@ -44,11 +50,13 @@ class StreamMonitor:
     late_factor: float
     min_late_s: float
     window_s: float
+    stale_s: float = 0.0
     streams: dict[int, StreamState] = field(default_factory=dict)
 
     def add(self, name: str, msg_id: int, expected_hz: float, required: bool) -> None:
         late_after = max(self.late_factor / expected_hz, self.min_late_s)
-        self.streams[msg_id] = StreamState(name, msg_id, expected_hz, required, late_after)
+        self.streams[msg_id] = StreamState(name, msg_id, expected_hz, required, late_after,
+                                           stale_after_s=max(late_after, self.stale_s))
 
     def mark_requested(self, msg_id: int, now_s: float) -> None:
         s = self.streams.get(msg_id)
@@ -66,21 +74,31 @@ class StreamMonitor:
             s.arrivals.popleft()
         return s
 
-    def _deadline(self, s: StreamState) -> float:
+    def _deadline(self, s: StreamState, after_s: float) -> float:
         if s.count:
-            return s.last_s + s.late_after_s
+            return s.last_s + after_s
         if math.isfinite(s.requested_s):
-            return s.requested_s + STARTUP_GRACE_S + s.late_after_s
+            return s.requested_s + STARTUP_GRACE_S + after_s
         return math.inf
 
     def next_deadline(self) -> float:
-        return min((self._deadline(s) for s in self.streams.values() if not s.late), default=math.inf)
+        t = math.inf
+        for s in self.streams.values():
+            if not s.late:
+                t = min(t, self._deadline(s, s.late_after_s))
+            if s.required and not s.stale:
+                t = min(t, self._deadline(s, s.stale_after_s))
+        return t
 
     def check(self, now_s: float) -> tuple[list[StreamState], list[StreamState]]:
-        """(streams that just became late, streams that just recovered)."""
+        """(streams that just became late, streams that just recovered); updates ``stale``."""
         became_late, recovered = [], []
         for s in self.streams.values():
-            late = now_s >= self._deadline(s)
+            late = now_s >= self._deadline(s, s.late_after_s)
+            stale = now_s >= self._deadline(s, s.stale_after_s)
+            if stale and not s.stale:
+                s.stale_events += 1
+            s.stale = stale
             if late and not s.late:
                 s.late = True
                 s.late_events += 1
@@ -90,5 +108,5 @@ class StreamMonitor:
                 recovered.append(s)
         return became_late, recovered
 
-    def late_required(self) -> tuple[str, ...]:
-        return tuple(s.name for s in self.streams.values() if s.required and s.late)
+    def stale_required(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.streams.values() if s.required and s.stale)
