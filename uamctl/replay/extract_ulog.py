@@ -300,8 +300,16 @@ def from_uamctl_ulog(log: ULogFile) -> FlightData:
     if mode is not None:
         keep = clean_times("uam_mode", mode.timestamp_us, f)
         t = (mode.timestamp_us.astype(np.int64)[keep] - f.time_origin_us) / 1e6
-        names = [_nav_name(int(n)) for n in mode.data["nav_state"][keep]]
-        _segments(f, t, names, list(mode.data["arming_state"][keep].astype(int) == 2))
+        app_names = str(log.info.get("uam_app_states", "")).split(",")
+        names = []
+        for nav, app in zip(mode.data["nav_state"][keep].astype(int), mode.data["app_state"][keep].astype(int), strict=True):
+            if nav != 255:
+                names.append(_nav_name(nav))
+            else:   # PX4's mode not in the record: the app's own state names the segment
+                names.append(f"app:{app_names[app]}" if 0 <= app < len(app_names) and app_names[app] else f"app:{app}")
+        arming = mode.data["arming_state"][keep].astype(int)
+        armed = None if (arming == 0).all() else list(arming == 2)
+        _segments(f, t, names, armed)
     else:
         f.note("uam_mode not logged: flight modes unknown")
     if f.position is not None:
