@@ -87,6 +87,9 @@ LEGACY_REQUESTS: dict[int, int] = {
     M.MAV_CMD_REQUEST_FLIGHT_INFORMATION: M.MAVLINK_MSG_ID_FLIGHT_INFORMATION,
     M.MAV_CMD_REQUEST_STORAGE_INFORMATION: M.MAVLINK_MSG_ID_STORAGE_INFORMATION,
 }
+_MAVLINK_MODULE_COMMANDS = frozenset(
+    {M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAV_CMD_REQUEST_MESSAGE, *LEGACY_REQUESTS}
+)
 _BROADCAST_TARGET_OK = frozenset({M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, M.MAV_CMD_REQUEST_PROTOCOL_VERSION})
 # MAVLink FTP opcodes / errors (the SITL has no file system: every file request is FileNotFound).
 _FTP_ACK, _FTP_NAK = 128, 129
@@ -445,6 +448,14 @@ class Px4MavlinkServer:
             self.stats.commands_ignored_target += 1
             return
         self.stats.commands += 1
+        if is_long and (params[4] == INT32_MAX_F or params[5] == INT32_MAX_F):
+            self._ack(command, MavResult.DENIED, src, now_s)
+            return
+        if command in _MAVLINK_MODULE_COMMANDS:
+            # Answered by the MAVLink module itself and idempotent: a retry is answered in full
+            # (the requested message again), as PX4 does.
+            self._ack(command, self._mavlink_command(command, params, now_s), src, now_s)
+            return
         key = (src, command, tuple(_nan_key(p) for p in params))
         self._expire_acks(now_s)
         cached = self._acks.get(key)
@@ -453,14 +464,9 @@ class Px4MavlinkServer:
             self.stats.commands_deduplicated += 1
             self._ack(command, cached.result.result, src, now_s)
             return
-        if is_long and (params[4] == INT32_MAX_F or params[5] == INT32_MAX_F):
-            result = CommandResult(MavResult.DENIED)
-        elif command in (M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAV_CMD_REQUEST_MESSAGE) or command in LEGACY_REQUESTS:
-            result = CommandResult(self._mavlink_command(command, params, now_s))
-        else:
-            vc = VehicleCommand(command, *params, source_system=src[0], source_component=src[1], from_external=True)
-            result = self.stack.handle_command(vc, now_s)
-            self._statustexts(result.messages)
+        vc = VehicleCommand(command, *params, source_system=src[0], source_component=src[1], from_external=True)
+        result = self.stack.handle_command(vc, now_s)
+        self._statustexts(result.messages)
         self._acks[key] = _CachedAck(result, now_s)
         self._ack(command, result.result, src, now_s)
 
