@@ -32,6 +32,7 @@ _ROLL = np.array([-1.0, 1.0, 1.0, -1.0])
 _PITCH = np.array([1.0, -1.0, 1.0, -1.0])
 _YAW = np.array([1.0, 1.0, -1.0, -1.0])
 SIM_S = 6.0
+REPEATS = 5  # best of: the machine is shared, the minimum is the least disturbed run
 
 
 def _pilot(truth, u_hover: float, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -116,12 +117,12 @@ def main() -> None:
     def emit(case: str, metric: str, value: float, unit: str) -> None:
         print(json.dumps({"case": case, "metric": metric, "value": round(value, 3), "unit": unit}), flush=True)
 
-    native, plant = min((run_native(vehicle) for _ in range(2)), key=lambda r: r[0])
+    native, plant = min((run_native(vehicle) for _ in range(REPEATS)), key=lambda r: r[0])
     t = plant.truth()
     still_flying = (not t.on_ground) and abs(t.position_ned_m[2] + 3.0) < 3.0 and t.q_wxyz[0] > 0.9
-    baseline = min(run_per_step(vehicle) for _ in range(2))
-    raw = min(run_native(vehicle, raw=True)[0] for _ in range(2))
-    sensors = min(run_sensors(vehicle, plant) for _ in range(2))
+    baseline = min(run_per_step(vehicle) for _ in range(REPEATS))
+    raw = min(run_native(vehicle, raw=True)[0] for _ in range(REPEATS))
+    sensors = min(run_sensors(vehicle, plant) for _ in range(REPEATS))
     emit("sitl_physics/native_nstep4", "us_per_step", native, "us")
     emit("sitl_physics/per_step_python", "us_per_step", baseline, "us")
     emit("sitl_physics/native_vs_per_step", "ratio", baseline / native, "x")

@@ -66,8 +66,10 @@ Generalized coordinates (MuJoCo order, stable):
 Sleeping (MuJoCo's island sleep) is enabled: the payload resting on its pedestal goes to sleep and
 costs nothing until the vehicle touches it or the plant welds it; the vehicle never sleeps.
 
-Contacts: ground and pedestal (type 1) touch the vehicle's geoms (type 2) and the payload
-(type 4); the payload touches the vehicle; the vehicle never collides with itself.
+Contacts are explicit ``<pair>``s, no geom collides by its type bits (so MuJoCo runs no broad
+phase: ~20 % of a step saved): the ground with each foot, the frame, the arm links, the palm and
+both jaws; the payload with the same vehicle geoms, the ground and the pedestal. The vehicle never
+collides with itself; props, booms, legs and point masses are visual only.
 """
 
 from __future__ import annotations
@@ -91,7 +93,10 @@ DYNAMIXEL_TICKS_PER_REV = 4096
 DYNAMIXEL_CENTER_TICK = 2048
 THRUST_HEADROOM = 2.0  # ctrl may go to 2x max thrust (thrust_scale > 1)
 
-_CT_GROUND, _CT_VEHICLE, _CT_PAYLOAD = 1, 2, 4
+# Vehicle geoms that collide (with the ground and the payload), and their sliding friction.
+_VEHICLE_COLLIDERS = ("foot0", "foot1", "foot2", "foot3", "frame", "palm", "jaw_fixed", "jaw")
+_GRIP_FRICTION = 1.5
+_SOLREF, _SOLIMP = "0.01 1", "0.95 0.99 0.001"
 
 
 def tick_to_rad(tick: float) -> float:
@@ -181,11 +186,12 @@ def build_mjcf(
     size = ET.SubElement(root, "visual")
     _sub(size, "global", offwidth="1280", offheight="720")
     default = ET.SubElement(root, "default")
-    _sub(default, "geom", contype=_CT_VEHICLE, conaffinity=_CT_GROUND, friction="1 0.005 0.0001",
-         solref="0.01 1", solimp="0.95 0.99 0.001", density="0")
+    # No geom collides by type bits: contacts are the explicit pairs below (no broad phase to run)
+    _sub(default, "geom", contype=0, conaffinity=0, friction="1 0.005 0.0001",
+         solref=_SOLREF, solimp=_SOLIMP, density="0")
 
     world = ET.SubElement(root, "worldbody")
-    _sub(world, "geom", name="ground", type="plane", size="0 0 1", contype=_CT_GROUND, conaffinity=0,
+    _sub(world, "geom", name="ground", type="plane", size="0 0 1",
          rgba="0.45 0.5 0.45 1")
     _sub(world, "light", pos="0 0 5", dir="0 0 -1", directional="true")
 
@@ -193,8 +199,7 @@ def build_mjcf(
     _sub(veh, "freejoint", name="vehicle_free")
     ix, iy, iz = body.inertia_kg_m2
     _sub(veh, "inertial", pos="0 0 0", mass=body.mass_kg, diaginertia=(ix, iy, iz))
-    _sub(veh, "geom", name="frame", type="box", size=[0.5 * s for s in body.size_m], rgba="0.2 0.2 0.25 1",
-         conaffinity=_CT_GROUND | _CT_PAYLOAD)
+    _sub(veh, "geom", name="frame", type="box", size=[0.5 * s for s in body.size_m], rgba="0.2 0.2 0.25 1")
     _sub(veh, "site", name="imu", pos="0 0 0", size="0.01")
     spins = rot.spin_directions()
     prop_r = 0.5 * rot.prop_diameter_m
@@ -242,14 +247,14 @@ def build_mjcf(
             _sub(lb, "inertial", pos="0 0 0", mass="1e-6", diaginertia="1e-9 1e-9 1e-9")
         if link.length_m > 0.0:
             _sub(lb, "geom", name=f"link{k}", type="capsule", fromto=(0.0, 0.0, 0.0, 0.0, 0.0, -link.length_m),
-                 size=link.radius_m, conaffinity=_CT_GROUND | _CT_PAYLOAD, rgba="0.7 0.7 0.7 1")
+                 size=link.radius_m, rgba="0.7 0.7 0.7 1")
         parent = lb
 
     g = arm.gripper
     wrist = _sub(parent, "body", name="wrist", pos=(0.0, 0.0, -arm.links[-1].length_m))
     _sub(wrist, "inertial", pos="0 0 0", mass="1e-6", diaginertia="1e-9 1e-9 1e-9")
     _sub(wrist, "geom", name="palm", type="box", size=(0.015, 0.5 * g.max_opening_m + FINGER_THICKNESS_M, 0.006),
-         pos=(0.0, 0.0, -0.006), conaffinity=_CT_GROUND | _CT_PAYLOAD, rgba="0.3 0.3 0.3 1")
+         pos=(0.0, 0.0, -0.006), rgba="0.3 0.3 0.3 1")
     _sub(wrist, "site", name="tcp", pos=(0.0, 0.0, -g.length_m), size="0.006")
     # One moving jaw on a slide joint (the gap), one jaw fixed to the wrist: a single DOF, so no
     # coupling constraint has to be solved every step. The fixed jaw's inner face sits half a
@@ -268,7 +273,7 @@ def build_mjcf(
     fixed = _sub(wrist, "body", name="jaw_fixed", pos=(0.0, y_fixed, 0.0))
     _sub(fixed, "inertial", pos=(0.0, y_fix_com - y_fixed, -0.5 * g.length_m), mass=m_fix, diaginertia=(1e-6, 1e-6, 1e-6))
     _sub(fixed, "geom", name="jaw_fixed", type="box", size=jaw_half, pos=(0.0, -jaw_half[1], jaw_z),
-         conaffinity=_CT_GROUND | _CT_PAYLOAD, friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
+         friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
     jaw = _sub(wrist, "body", name="jaw", pos=(0.0, y_fixed, 0.0))
     k = grip.gap_per_rad_m
     # the range reaches past the open gap so that an open gripper does not rest on a joint limit
@@ -277,7 +282,7 @@ def build_mjcf(
          armature=motor.reflected_inertia_kg_m2 / (k * k), damping=damping_extra / (k * k))
     _sub(jaw, "inertial", pos=(0.0, jaw_half[1], -0.5 * g.length_m), mass=m_move, diaginertia=(1e-6, 1e-6, 1e-6))
     _sub(jaw, "geom", name="jaw", type="box", size=jaw_half, pos=(0.0, jaw_half[1], jaw_z),
-         conaffinity=_CT_GROUND | _CT_PAYLOAD, friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
+         friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
 
     equality = ET.SubElement(root, "equality")
     if payload:
@@ -287,14 +292,30 @@ def build_mjcf(
             _sub(world, "geom", name="pedestal", type="box",
                  pos=(base_enu[0], base_enu[1], 0.5 * pl.pedestal_height_m),
                  size=(pl.radius_m * 1.6, pl.radius_m * 1.6, 0.5 * pl.pedestal_height_m),
-                 contype=_CT_GROUND, conaffinity=0, rgba="0.55 0.45 0.35 1")
+                 rgba="0.55 0.45 0.35 1")
         pb = _sub(world, "body", name="payload",
                   pos=(base_enu[0], base_enu[1], base_enu[2] + pl.pedestal_height_m + 0.5 * pl.height_m))
         _sub(pb, "freejoint", name="payload_free")
         _sub(pb, "geom", name="payload", type="cylinder", size=(pl.radius_m, 0.5 * pl.height_m), mass=pl.mass_kg,
-             contype=_CT_PAYLOAD, conaffinity=_CT_GROUND | _CT_VEHICLE, friction="1.5 0.01 0.001",
+             friction="1.5 0.01 0.001",
              rgba="0.1 0.6 0.9 1")
         _sub(equality, "weld", name="grasp", body1="wrist", body2="payload", active="false", solref="0.01 1")
+
+    contact = ET.SubElement(root, "contact")
+    colliders = list(_VEHICLE_COLLIDERS) + [f"link{k}" for k, lk in enumerate(arm.links, start=1) if lk.length_m > 0.0]
+
+    def pair(g1: str, g2: str, mu: float) -> None:
+        _sub(contact, "pair", geom1=g1, geom2=g2, condim="3", friction=(mu, mu, 0.005 * mu, 1e-4, 1e-4),
+             solref=_SOLREF, solimp=_SOLIMP)
+
+    for g in colliders:
+        pair("ground", g, 1.0)
+    if payload:
+        for g in colliders:
+            pair("payload", g, _GRIP_FRICTION if g.startswith(("jaw", "palm")) else 1.0)
+        pair("payload", "ground", 1.0)
+        if vehicle.payload.pedestal_height_m > 0.0:
+            pair("payload", "pedestal", 1.0)
 
     act = ET.SubElement(root, "actuator")
     ratio = rot.drag_torque_ratio_m
