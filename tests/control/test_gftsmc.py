@@ -25,7 +25,8 @@ def first_time_below(ts, es, band):
 
 
 def gftsmc(**kw):
-    return Gftsmc(GftsmcGains(terminal_band_m=1e-12, limits=WIDE, **kw))
+    """The paper's law (no integral) with a negligible singularity band, for the closed forms."""
+    return Gftsmc(GftsmcGains(terminal_band_m=1e-12, limits=WIDE, integral_gain=0.0, **kw))
 
 
 def test_sliding_phase_reaches_origin_at_closed_form_ts(position_axis_sim):
@@ -126,6 +127,40 @@ def test_terminal_bound_is_c1_and_bounded():
     cmd = law.update(TranslationalState((0.0, 0.0, 0.0), (3.0, -3.0, 1.0)), PositionReference((0.0, 0.0, 0.0)), 0.004)
     assert all(math.isfinite(a) for a in cmd.acceleration_ned_m_s2)
     assert law.status().terminal_bounded == (True, True, True)
+
+
+def _equilibrium_error(g: GftsmcGains, d: float) -> float:
+    """Paper's law under a constant d: φ s + γ s^r = d, then α e + β e^r = −s (bisection)."""
+    r = g.q / g.p
+
+    def solve(f, target):
+        lo, hi = 0.0, 10.0
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if f(mid) < target else (lo, mid)
+        return lo
+
+    s = solve(lambda x: g.phi * x + g.gamma * x**r, d)
+    return solve(lambda x: g.alpha * x + g.beta * x**r, s)
+
+
+def test_integral_of_s_removes_the_steady_error_of_a_constant_disturbance(position_axis_sim):
+    d = 1.0  # m/s², e.g. wind drag, unknown to the law
+    paper = Gftsmc(GftsmcGains(integral_gain=0.0))
+    ts, es, _ = position_axis_sim(paper, 0.0, 0.0, 20.0, 0.004, disturbance=lambda t: d)
+    e_closed = _equilibrium_error(GftsmcGains(), d)
+    assert e_closed == pytest.approx(0.0824, abs=0.001)
+    assert es[-1] == pytest.approx(e_closed, rel=0.01)  # the paper's law settles off target
+    law = Gftsmc()
+    ts, es, _ = position_axis_sim(law, 0.0, 0.0, 20.0, 0.004, disturbance=lambda t: d)
+    assert abs(es[-1]) < 1e-4
+    assert max(abs(e) for e in es) < e_closed  # and never as far off as the paper's steady state
+    assert law.status().integral[0] == pytest.approx(d, rel=0.02)
+    # anti-windup: saturated, d̂ does not move; it is bounded by integral_limit_m_s2
+    law.reset()
+    for _ in range(100):
+        law.update(TranslationalState((50.0, 0.0, 0.0), (0.0, 0.0, 0.0)), PositionReference((0.0, 0.0, 0.0)), 0.004)
+    assert law.status().integral[0] == 0.0
 
 
 def test_gftsmc_hand_computed_output_and_feedforward():

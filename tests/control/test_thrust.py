@@ -8,7 +8,7 @@ import random
 import pytest
 
 from sitl.px4.control_allocator import thrust_model  # the SITL's own port of PX4's FunctionMotors
-from uamctl.control.gftsmc import Gftsmc
+from uamctl.control.gftsmc import Gftsmc, GftsmcGains
 from uamctl.control.rotation import euler_from_quat, quat_rotate
 from uamctl.control.thrust import (
     G_M_S2,
@@ -109,17 +109,19 @@ def test_thrust_limits_and_non_finite_guard():
 
 
 def _vertical_flight(
-    use_hte: bool, t_end: float = 60.0, payload_at: float = 8.0, payload_kg: float = 0.4, fac: float = 0.6, known: bool = False
+    use_hte: bool, t_end: float = 60.0, payload_at: float = 8.0, payload_kg: float = 0.4, fac: float = 0.6, known: bool = False,
+    integral_gain: float = 0.0,
 ):
     """Vertical axis: GFTSMC → conversion → PX4 allocator + real rotors → m·z̈ = m·g − T.
-    The controller believes the mass without payload; the payload is hooked on mid-flight."""
+    The controller believes the mass without payload; the payload is hooked on mid-flight.
+    ``integral_gain = 0`` is the paper's GFTSMC: only the thrust conversion can fix the mass."""
     rng = random.Random(1)
     true_curve = ThrustCurve(ThrustCurveParams(max_thrust_per_rotor_n=12.0, rotor_curve_quadratic=0.6, thr_mdl_fac=fac))
     mass0 = VEHICLE.total_mass_kg
     hover0 = true_curve.hover_thrust_norm(mass0)
     hte = HoverThrustEstimator()
     hte.reset(hover0)
-    law = Gftsmc()
+    law = Gftsmc(GftsmcGains(integral_gain=integral_gain))
     g = ThrustConversionGains()
     dt = 0.004
     z, vz, t = -2.0, 0.0, 0.0
@@ -163,6 +165,10 @@ def test_payload_mid_flight_no_steady_altitude_error_with_hte():
     # a payload the gripper reports (rescale_mass at the grasp): no visible sag at all
     zs_known, _ = _vertical_flight(use_hte=True, known=True)
     assert max(abs(z + 2.0) for t, z in zs_known) < 0.01
+    # the product default (GFTSMC with its integral of s) + HTE: the sag is a short transient
+    zs_default, _ = _vertical_flight(use_hte=True, integral_gain=GftsmcGains().integral_gain)
+    assert max(z + 2.0 for t, z in zs_default) < 0.11  # vs 0.145 m for the paper's law
+    assert max(abs(z + 2.0) for t, z in zs_default if t > 15.0) < 0.01
 
 
 def test_hte_with_mismatched_thr_mdl_fac_still_removes_the_error():

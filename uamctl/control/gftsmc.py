@@ -15,7 +15,14 @@ were lost in extraction). ``d̂`` is the known feed-forward disturbance accelera
 On the surface the error reaches zero at ``t_s = p/(α(p − q)) · ln((α|e(0)|^((p−q)/p) + β)/β)``
 (``uamctl.control.sliding.gftsmc_sliding_time``).
 
-Changes from the paper, for a vehicle that flies: the terminal term's singularity at
+Changes from the paper, for a vehicle that flies. (1) An integral of the sliding variable,
+``d̂̇ = k_i·s`` with ``u ← u − d̂`` (``integral_gain``; 0 gives the paper's law): it makes
+``ṡ = −φ s − γ⌈s⌋^(q/p) + (d − d̂)``, so a constant unknown disturbance (wind drag, a payload the
+hover-thrust estimate has not learnt yet) leaves no steady error. The paper's law leaves the
+equilibrium ``φ s + γ⌈s⌋^(q/p) = d``, ``α e + β⌈e⌋^(q/p) = s``: 0.082 m for d = 1 m/s² with the
+default gains. With ``k_i = 2 s⁻²`` and φ = 2.5 s⁻¹ the linearised s-loop has ζ ≥ 0.88; d̂ is
+clamped to ``±integral_limit_m_s2`` and frozen while the output saturates. (2) The terminal
+term's singularity at
 ``e = 0, ė ≠ 0`` is bounded by the rule in ``uamctl.control.sliding`` (band ``terminal_band_m``);
 the output saturates at the acceleration the tilted thrust can give (``limits``), and the number
 of saturated updates is reported. The paper's gain table was lost in extraction; the defaults
@@ -24,6 +31,7 @@ below are chosen for this vehicle's actuator limits and a 250 Hz loop behind PX4
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from uamctl.config.schema import param
@@ -55,6 +63,8 @@ class GftsmcGains:
         0.01, unit="m", lo=1e-12, hi=1.0,
         doc="ε of the singularity bound: |e| < ε uses the C¹ quadratic continuation of ⌈e⌋^(q/p)",
     )
+    integral_gain: float = param(2.0, unit="1/s²", lo=0.0, hi=100.0, doc="k_i of d̂̇ = k_i·s (0 = the paper's law, no integral)")
+    integral_limit_m_s2: float = param(3.0, unit="m/s²", lo=0.0, hi=30.0, doc="|d̂| bound: the largest unknown disturbance acceleration absorbed")
     limits: AccelerationLimits = field(default_factory=AccelerationLimits)
 
     def __post_init__(self) -> None:
@@ -81,6 +91,7 @@ class Gftsmc:
         self.reset()
 
     def reset(self) -> None:
+        self._dhat = [0.0, 0.0, 0.0]
         self._status = LawStatus()
         self._saturated_steps = 0
         self._updates = 0
@@ -100,10 +111,18 @@ class Gftsmc:
         ex, ey, ez = px - rx, py - ry, pz - rz
         dex, dey, dez = vx - rvx, vy - rvy, vz - rvz
         g = self.gains
-        ux, sx, bx = gftsmc_axis(g, ex, dex, ax_r - dx)
-        uy, sy, by = gftsmc_axis(g, ey, dey, ay_r - dy)
-        uz, sz, bz = gftsmc_axis(g, ez, dez, az_r - dz)
+        dh = self._dhat
+        ux, sx, bx = gftsmc_axis(g, ex, dex, ax_r - dx - dh[0])
+        uy, sy, by = gftsmc_axis(g, ey, dey, ay_r - dy - dh[1])
+        uz, sz, bz = gftsmc_axis(g, ez, dez, az_r - dz - dh[2])
         ax, ay, az, hsat, vsat = limit_acceleration(ux, uy, uz, self.gains.limits)
+        if g.integral_gain > 0.0 and dt_s > 0.0:
+            lim = g.integral_limit_m_s2
+            for i, (s, sat) in enumerate(((sx, hsat), (sy, hsat), (sz, vsat))):
+                # frozen while saturated: a saturated output cannot use a larger correction
+                n = dh[i] + g.integral_gain * s * dt_s
+                if not sat and math.isfinite(n):
+                    dh[i] = lim if n > lim else -lim if n < -lim else n
         self._updates += 1
         if hsat or vsat:
             self._saturated_steps += 1
@@ -112,6 +131,7 @@ class Gftsmc:
             error=(ex, ey, ez),
             error_rate=(dex, dey, dez),
             sliding_variable=(sx, sy, sz),
+            integral=(dh[0], dh[1], dh[2]),
             output=(ax, ay, az),
             saturated=sat3,
             terminal_bounded=(bx, by, bz),
