@@ -17,6 +17,7 @@ Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only thi
     plant.fail_motor(i, thrust_scale=0.0)       # thrust loss of one motor (1.0 = restore)
     plant.set_joint_load(servo_index, torque_nm)  # external torque on one servo output (stall)
     plant.set_point_mass(slot, mass_kg, position_frd_m)  # mass on the frame (slots: config + 2)
+    plant.set_model_error(mass_scale=None, inertia_scale=None, thrust_scale=None)
     plant.attach_payload()  /  plant.release_payload()   # a grasp done / undone by fiat
     plant.payload_attached, plant.on_ground(), plant.total_mass_kg(), plant.wind_ned_m_s
     plant.rotor_thrust_n()
@@ -376,6 +377,30 @@ class Plant:
             raise ValueError(f"set_joint_load: non-finite torque {torque_nm!r}")
         self._joint_load[servo_index] = torque_nm
         self._loads_dirty = True
+
+    def set_model_error(
+        self,
+        mass_scale: float | None = None,
+        inertia_scale: float | None = None,
+        thrust_scale: float | None = None,
+    ) -> None:
+        """Change the model-parameter errors at run time (scales of the vehicle file's airframe mass,
+        inertia and rotor kT; ``None`` keeps the current value)."""
+        for name, v in (("mass_scale", mass_scale), ("inertia_scale", inertia_scale), ("thrust_scale", thrust_scale)):
+            if v is not None and not (math.isfinite(v) and 0.2 <= v <= 5.0):
+                raise ValueError(f"set_model_error: {name} must be within 0.2..5, got {v!r}")
+        m, b = self.model, self._b_vehicle
+        if mass_scale is not None:
+            m.body_mass[b] = self.vehicle.body.mass_kg * mass_scale
+        if inertia_scale is not None:
+            m.body_inertia[b] = np.array(self.vehicle.body.inertia_kg_m2) * inertia_scale
+        if mass_scale is not None or inertia_scale is not None:
+            self._set_const()
+        if thrust_scale is not None:
+            self._thrust_scale = float(thrust_scale)
+            self._inv_tmax_scaled = 1.0 / (self._tmax * self._thrust_scale)
+            self._jr_k = self._jr * self._wmax / math.sqrt(self._thrust_scale)
+            self._write_motor_ctrl()
 
     def set_point_mass(self, slot: int, mass_kg: float, position_frd_m: ArrayLike) -> None:
         """Put ``mass_kg`` at ``position_frd_m`` on the frame (slot 0.. configured masses + spares)."""

@@ -321,6 +321,20 @@ def test_model_parameter_errors(vehicle):
     assert p.data.qacc[2] == pytest.approx(0.0, abs=1e-3)
 
 
+def test_model_errors_at_run_time_match_the_configured_ones(vehicle):
+    cfg = Plant(vehicle, disturbances=Disturbances(mass_scale=1.3, inertia_scale=0.8, thrust_scale=0.9))
+    rt = Plant(vehicle)
+    rt.set_model_error(mass_scale=1.3, inertia_scale=0.8, thrust_scale=0.9)
+    for p in (cfg, rt):
+        p.reset(position_ned_m=(0.0, 0.0, -5.0), joint_rad=STRAIGHT_DOWN)
+        p.set_motor_commands([0.6, 0.5, 0.55, 0.52])
+        _spin_up(p)
+    np.testing.assert_allclose(rt.data.qacc, cfg.data.qacc, rtol=1e-9, atol=1e-9)
+    assert rt.total_mass_kg() == pytest.approx(cfg.total_mass_kg())
+    with pytest.raises(ValueError, match="thrust_scale"):
+        rt.set_model_error(thrust_scale=0.0)
+
+
 def test_servo_stall_load_holds_the_joint(vehicle):
     p = Plant(vehicle)
     _no_gravity_no_drag(p)
