@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uamctl.control.arm.types import JointLaw, JointReference, JointState
+from uamctl.control.arm.tuning import simulate_closed_loop
+from uamctl.control.arm.types import JointLaw
 from uamctl.model.arm_plant import ServoArm
 from uamctl.references.lspb import Lspb
 
@@ -46,20 +47,7 @@ class Run:
 
 def simulate(law: JointLaw, plant: ServoArm, trajectory: Lspb, duration_s: float = 5.0, *, disturbance=seed002_disturbance,
              measure=None, estimator=None, dt_s: float = DT_S) -> Run:
-    """Error recorded at the sample instant, before the input is applied (ZOH over dt)."""
-    n = plant.n_joints
-    q, v = np.zeros(n), np.zeros(n)
-    law.reset()
-    ts, es, us, ss = [], [], [], []
-    for k in range(int(round(duration_s / dt_s))):
-        t = k * dt_s
-        r = trajectory(t)
-        q_meas = q if measure is None else measure(q)
-        v_meas = v if estimator is None else estimator.update(q_meas, dt_s).velocity
-        cmd = law.update(JointState(q_meas, v_meas), JointReference(r.position_rad, r.velocity_rad_s, r.acceleration_rad_s2), dt_s)
-        ts.append(t)
-        es.append(r.position_rad - q)
-        us.append(cmd.torque_nm)
-        ss.append(law.status().sliding_variable)
-        q, v = plant.step(q, v, cmd.torque_nm, dt_s, disturbance(t) if disturbance is not None else 0.0)
-    return Run(np.array(ts), np.array(es), np.array(us), np.array(ss))
+    """The library's closed loop (:func:`uamctl.control.arm.tuning.simulate_closed_loop`)."""
+    run = simulate_closed_loop(law, plant, trajectory, duration_s, dt_s, disturbance, measure, estimator)
+    assert run.finite
+    return Run(run.t_s, run.error_rad, run.torque_nm, run.sliding_variable)
