@@ -37,7 +37,7 @@ from sitl.px4.health_checks import (
     ControlMode,
     VehicleConditions,
     arming_failures,
-    can_run,
+    can_run_table,
     control_mode_of,
 )
 from sitl.px4.interface import (
@@ -118,6 +118,7 @@ class Commander:
         self.last_ocm: OffboardControlMode | None = None
         self.conditions = VehicleConditions(False, False, False, False, False, False, False, False, False, False, False, False)
         self.arming_failures: list[str] = []
+        self._can_run: dict[int, bool] = {}
         self.nav_state_changed_at_s = 0.0
         self._auto_disarm = Hysteresis(False)
         self._manual: ManualControl | None = None
@@ -227,12 +228,13 @@ class Commander:
             gcs_required_missing=gcs_missing,
             termination=self.termination,
         )
+        self._can_run = can_run_table(self.conditions)
         self.arming_failures = arming_failures(self.nav_state, self.conditions)
         if self.home is None and not self.armed and p.get_int("COM_HOME_EN") == 1:
             self._set_home_from_estimate()
 
     def can_run(self, nav_state: int) -> bool:
-        return can_run(nav_state, self.conditions)
+        return self._can_run.get(nav_state, False)
 
     # --- the 100 Hz cycle ----------------------------------------------------------------------
     def update(self, now_s: float) -> None:
@@ -349,9 +351,7 @@ class Commander:
                 a = self._delayed(LINK_LOSS_ACTION.get(p.get_int("NAV_DLL_ACT"), Action.NONE), self._dll_since_s, now_s)
                 if a > action:
                     action, cause = a, "no connection to the ground control station"
-            can = {m: self.can_run(m) for m in (NavState.POSCTL, NavState.ALTCTL, NavState.STAB, NavState.AUTO_LOITER,
-                                                 NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.DESCEND)}
-            action, mode = resolve(action, can)
+            action, mode = resolve(action, self._can_run)
             if action == Action.DISARM:
                 if self.failsafe_action != Action.DISARM:
                     self._say(Severity.CRITICAL, f"Failsafe activated: {cause}, disarming")

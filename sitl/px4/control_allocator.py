@@ -31,6 +31,7 @@ from sitl.px4.params import ParamStore
 
 _MINIMUM_YAW_MARGIN = 0.15
 _EPS = 1.1920929e-07  # FLT_EPSILON
+_NO_SAT = (False, False, False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,66 +144,65 @@ class ControlAllocator:
         return self._n
 
     def _gain(self, vec: tuple[float, ...], sp: list[float], hi: float) -> float:
+        """``computeDesaturationGain``: k_min + k_max over the saturated actuators."""
         k_min = 0.0
         k_max = 0.0
-        for i in range(self._n):
-            d = vec[i]
-            if abs(d) < _EPS:
+        for d, s in zip(vec, sp, strict=True):
+            if -_EPS < d < _EPS:
                 continue
-            s = sp[i]
             if s < 0.0:
-                k = (0.0 - s) / d
-                k_min = min(k_min, k)
-                k_max = max(k_max, k)
-            if s > hi:
+                k = -s / d
+            elif s > hi:
                 k = (hi - s) / d
-                k_min = min(k_min, k)
-                k_max = max(k_max, k)
+            else:
+                continue
+            if k < k_min:
+                k_min = k
+            if k > k_max:
+                k_max = k
         return k_min + k_max
 
-    def _desaturate(self, sp: list[float], vec: tuple[float, ...], increase_only: bool = False, hi: float = 1.0) -> None:
+    def _desaturate(self, sp: list[float], vec: tuple[float, ...], increase_only: bool = False, hi: float = 1.0) -> list[float]:
         gain = self._gain(vec, sp, hi)
         if increase_only and gain < 0.0:
-            return
-        for i in range(self._n):
-            sp[i] += gain * vec[i]
+            return sp
+        if gain != 0.0:
+            sp = [s + gain * d for s, d in zip(sp, vec, strict=True)]
         gain = 0.5 * self._gain(vec, sp, hi)
         if increase_only and gain < 0.0:
-            return
-        for i in range(self._n):
-            sp[i] += gain * vec[i]
+            return sp
+        if gain != 0.0:
+            sp = [s + gain * d for s, d in zip(sp, vec, strict=True)]
+        return sp
 
     def allocate(self, torque: V3, thrust_z: float) -> list[float]:
         """Relative rotor thrusts 0..1 (PX4 motor order) for a normalized torque and thrust z (FRD, <0 up)."""
         roll, pitch, yaw, tz = self._mix_cols
-        n = self._n
-        sp = [roll[i] * torque[0] + pitch[i] * torque[1] + tz[i] * thrust_z for i in range(n)]
-        self._desaturate(sp, tz, increase_only=True)
-        self._desaturate(sp, roll)
-        self._desaturate(sp, pitch)
-        for i in range(n):
-            sp[i] += yaw[i] * torque[2]
-        self._desaturate(sp, yaw, hi=1.0 + _MINIMUM_YAW_MARGIN)
-        self._desaturate(sp, tz, increase_only=True)
-        for i in range(n):
-            v = sp[i]
-            sp[i] = 0.0 if not v > 0.0 else 1.0 if v > 1.0 else v
+        t0, t1, t2 = torque
+        sp = [r * t0 + p * t1 + z * thrust_z for r, p, z in zip(roll, pitch, tz, strict=True)]
+        sp = self._desaturate(sp, tz, increase_only=True)
+        sp = self._desaturate(sp, roll)
+        sp = self._desaturate(sp, pitch)
+        sp = [s + y * t2 for s, y in zip(sp, yaw, strict=True)]
+        sp = self._desaturate(sp, yaw, hi=1.0 + _MINIMUM_YAW_MARGIN)
+        sp = self._desaturate(sp, tz, increase_only=True)
+        sp = [0.0 if not v > 0.0 else 1.0 if v > 1.0 else v for v in sp]
         self._update_status(torque, thrust_z, sp)
         return sp
 
     def _update_status(self, torque: V3, thrust_z: float, u: list[float]) -> None:
-        e = self._e
+        er, ep, ey, ez = self._e
         s = self._scale
-        n = self._n
-        alloc = [sum(e[r][i] * u[i] for i in range(n)) * s[r] for r in range(4)]
-        un = (torque[0] - alloc[0], torque[1] - alloc[1], torque[2] - alloc[2])
-        achieved = un[0] * un[0] + un[1] * un[1] + un[2] * un[2] < 1e-6
-        if achieved:
-            pos = neg = (False, False, False)
+        a0 = sum(e * v for e, v in zip(er, u, strict=True)) * s[0]
+        a1 = sum(e * v for e, v in zip(ep, u, strict=True)) * s[1]
+        a2 = sum(e * v for e, v in zip(ey, u, strict=True)) * s[2]
+        a3 = sum(e * v for e, v in zip(ez, u, strict=True)) * s[3]
+        u0, u1, u2 = torque[0] - a0, torque[1] - a1, torque[2] - a2
+        if u0 * u0 + u1 * u1 + u2 * u2 < 1e-6:
+            self.last_status = AllocatorStatus((u0, u1, u2), thrust_z - a3, True, _NO_SAT, _NO_SAT)
         else:
-            pos = (un[0] > _EPS, un[1] > _EPS, un[2] > _EPS)
-            neg = (un[0] < -_EPS, un[1] < -_EPS, un[2] < -_EPS)
-        self.last_status = AllocatorStatus(un, thrust_z - alloc[3], achieved, pos, neg)
+            self.last_status = AllocatorStatus(
+                (u0, u1, u2), thrust_z - a3, False, (u0 > _EPS, u1 > _EPS, u2 > _EPS), (u0 < -_EPS, u1 < -_EPS, u2 < -_EPS))
 
     def allocated(self, u: list[float]) -> tuple[float, float, float, float]:
         """(roll, pitch, yaw torque, thrust z) the relative rotor thrusts ``u`` produce."""

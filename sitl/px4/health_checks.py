@@ -15,12 +15,13 @@ switch to them is accepted (as PX4 accepts any switch while disarmed), arming in
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntFlag
 
 from uamctl.mavlink.px4_modes import NavState
 
 
-class Req(IntFlag):
+class Req:
+    """Requirement bits (plain ints: evaluated in the commander's 100 Hz cycle)."""
+
     NONE = 0
     ANG_VEL = 1
     ATTITUDE = 2
@@ -38,7 +39,7 @@ class Req(IntFlag):
 _FLY = Req.ANG_VEL | Req.ATTITUDE
 _AUTO = _FLY | Req.LOCAL_ALT | Req.LOCAL_POS | Req.GLOBAL_POS
 
-REQUIREMENTS: dict[int, Req] = {
+REQUIREMENTS: dict[int, int] = {
     NavState.MANUAL: _FLY | Req.MANUAL,
     NavState.ALTCTL: _FLY | Req.LOCAL_ALT | Req.MANUAL,
     NavState.POSCTL: _FLY | Req.LOCAL_ALT | Req.LOCAL_POS_RELAXED | Req.MANUAL,
@@ -163,9 +164,9 @@ class VehicleConditions:
     termination: bool
 
 
-def missing_requirements(nav_state: int, c: VehicleConditions) -> Req:
+def missing_requirements(nav_state: int, c: VehicleConditions) -> int:
     req = REQUIREMENTS.get(nav_state, Req.NOT_IMPLEMENTED)
-    missing = Req.NONE
+    missing = 0
     if req & Req.NOT_IMPLEMENTED:
         missing |= Req.NOT_IMPLEMENTED
     if req & Req.ANG_VEL and not c.gyro_ok:
@@ -190,7 +191,12 @@ def missing_requirements(nav_state: int, c: VehicleConditions) -> Req:
 def can_run(nav_state: int, c: VehicleConditions) -> bool:
     if c.termination and nav_state != NavState.TERMINATION:
         return False
-    return missing_requirements(nav_state, c) == Req.NONE
+    return missing_requirements(nav_state, c) == 0
+
+
+def can_run_table(c: VehicleConditions) -> dict[int, bool]:
+    """can_run for every nav_state, computed once per health check."""
+    return {nav: can_run(nav, c) for nav in REQUIREMENTS}
 
 
 def arming_failures(nav_state: int, c: VehicleConditions) -> list[str]:
