@@ -251,6 +251,8 @@ class Plant:
         The vehicle stands on its gear on the ground at the north/east of ``position_ned_m``; a
         down value above the standing height (more negative) starts it in the air there.
         The gust state restarts from zero; the random generator continues (one seed, one run).
+        Faults and disturbances set at run time (motor failures, joint loads, point masses, model
+        errors, wind) are not undone by a reset: they belong to the vehicle, not to its state.
         """
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
