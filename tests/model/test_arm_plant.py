@@ -50,3 +50,21 @@ def test_free_swing_matches_energy_with_damping_loss():
         assert e <= e_prev + 1e-12
         e_prev = e
     assert e_prev < energy(np.array([0.0, 1.0, 0.0]), np.zeros(3)) - 1e-3
+
+
+def test_servo_model_matches_the_sitl_actuators():
+    """The SITL's MJCF drives each joint with the same DC-motor model: gain Kt·n/R on volts,
+    back-EMF as a velocity bias, friction + link damping as joint damping, J n² as armature."""
+    mujoco = pytest.importorskip("mujoco")
+    mjcf = pytest.importorskip("sitl.physics.mjcf", reason="sitl/physics/mjcf.py has not landed")
+    model = mujoco.MjModel.from_xml_string(mjcf.build_mjcf(V, payload=False))
+    motor = MotorConstants.from_vehicle(V)
+    for k in range(3):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"joint{k + 1}")
+        aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"servo{k + 1}")
+        dof = model.jnt_dofadr[jid]
+        assert model.actuator_gainprm[aid, 0] == pytest.approx(ARM.torque_per_volt_nm_v, rel=1e-6)
+        assert -model.actuator_biasprm[aid, 2] + model.dof_damping[dof] == pytest.approx(ARM.damping_nm_s[k], rel=1e-6)
+        assert model.dof_armature[dof] == pytest.approx(ARM.dynamics.armature_kg_m2[k], rel=1e-6)
+        assert model.actuator_ctrlrange[aid, 1] == pytest.approx(ARM.supply_v)
+    assert motor.supply_v == ARM.supply_v
