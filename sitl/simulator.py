@@ -22,6 +22,7 @@ import heapq
 import itertools
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -130,6 +131,7 @@ class Simulator:
         self._motor = np.zeros(4)
         self._armed = False
         self.truth: TruthState | None = None
+        self.statustext_log: deque[tuple[float, int, str]] = deque(maxlen=256)
         self._stop = False
 
     # ------------------------------------------------------------------ composition
@@ -144,7 +146,8 @@ class Simulator:
         return ep
 
     def broadcast_statustext(self, severity: Severity | int, text: str) -> None:
-        """PX4 sends every mavlink_log message on every link."""
+        """PX4 sends every mavlink_log message on every link (also kept in ``statustext_log``)."""
+        self.statustext_log.append((self.time_s, int(severity), text))
         for ep in self.endpoints:
             ep.server.queue_statustext(severity, text)
 
@@ -353,6 +356,7 @@ def make_stack(vehicle: object, params: object) -> FlightStack:
 def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stack: FlightStack | None = None) -> SitlRuntime:
     """Assemble the SITL from its parts. Raises ``ValueError``/``OSError`` naming the bad option."""
     from sitl.control_channel import SimControl  # noqa: PLC0415
+    from sitl.links.faults import LinkFaults  # noqa: PLC0415
     from sitl.links.serial_pty import PtySerialLink  # noqa: PLC0415
     from sitl.links.udp import UdpLink  # noqa: PLC0415
     from sitl.mavlink_server import LinkMode, ServerConfig  # noqa: PLC0415
@@ -398,14 +402,22 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
         sim.add_endpoint(server, link)
         links[name] = link
 
+    # Every link direction gets its own generator, all derived from the one seed.
+    fault_seeds = iter(np.random.SeedSequence([options.seed, 0x4C494E4B]).generate_state(6))
+
+    def faults() -> dict[str, LinkFaults]:
+        return {"faults_in": LinkFaults(seed=int(next(fault_seeds))), "faults_out": LinkFaults(seed=int(next(fault_seeds)))}
+
     try:
         if options.udp:
             # PX4 SITL starts its UDP instances with -r 4000000 (4 MB/s).
-            add("api", UdpLink("api", options.api_local_port, options.api_port), LinkMode.ONBOARD, 4e6, 0)
-            add("gcs", UdpLink("gcs", options.gcs_local_port, options.gcs_port), LinkMode.NORMAL, 4e6, 1)
+            add("api", UdpLink("api", options.api_local_port, options.api_port, **faults()), LinkMode.ONBOARD, 4e6, 0)
+            add("gcs", UdpLink("gcs", options.gcs_local_port, options.gcs_port, **faults()), LinkMode.NORMAL, 4e6, 1)
         if options.serial_pty:
-            link = PtySerialLink("serial", options.serial_baud, symlink_path=options.serial_pty)
-            add("serial", link, LinkMode.ONBOARD, datarate_bytes_s(int(params.get("MAV_1_RATE")), options.serial_baud), 2)
+            # The companion's TELEM2 is MAVLink instance 1: its mode and rate parameters apply.
+            link = PtySerialLink("serial", options.serial_baud, symlink_path=options.serial_pty, **faults())
+            mode = LinkMode.NORMAL if int(params.get("MAV_1_MODE")) == 0 else LinkMode.ONBOARD
+            add("serial", link, mode, datarate_bytes_s(int(params.get("MAV_1_RATE")), options.serial_baud), 2)
     except (OSError, ValueError):
         for lk in links.values():
             lk.close()

@@ -133,5 +133,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         channel.close()
         runtime.close()
-    print(f"uamctl sitl: stopped at t={sim.time_s:.3f} s")
+    lag = sim.stats.realtime_lag_max_s
+    print(f"uamctl sitl: stopped at t={sim.time_s:.3f} s (largest lag behind the wall clock {lag * 1000:.0f} ms)")
     return 0
