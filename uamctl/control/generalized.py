@@ -7,7 +7,9 @@ Over ξ = [x, y, z, φ, θ, ψ, η1 … ηn] with ``M(ξ) ξ̈ + C(ξ, ξ̇) ξ�
 with ``v_i`` computed by exactly the same per-axis functions as the flight laws
 (``gftsmc.gftsmc_axis``, ``ftsmc.ftsmc_axis``, the adaptive SMC below), so the study and the flight
 code cannot drift apart. ``M``, ``Cξ̇`` and ``G`` come in the state (``GeneralizedState``), evaluated
-by the caller from ``uamctl.model.dynamics`` or MuJoCo; no law imports a model.
+by the caller from ``uamctl.model.dynamics`` or MuJoCo; no law imports a model. These are the
+papers' forms: the flight GFTSMC's integral of s (``GftsmcGains.integral_gain``) and the
+acceleration ``limits`` of the axis gains are not used here (``GeneralizedLimits`` bounds τ).
 
 Seed 000 treats the UAM as fully actuated in these coordinates (a study idealisation: a real
 quadrotor cannot apply τ_x, τ_y directly). ``tau_max`` (one value per coordinate, or empty for no
