@@ -51,20 +51,33 @@ class ServoOutput:
         self.position_stiffness_nm_rad = (
             k_pp * TICKS_PER_REV / (2.0 * math.pi) * arm.supply_v / PWM_LIMIT_TICK * arm.torque_per_volt_nm_v
         )
-        self._zero = np.zeros(arm.n_joints)
+        self._lim = [float(x) for x in self.torque_limit_nm]
+        self._lo = [float(x) for x in self.lower_rad]
+        self._hi = [float(x) for x in self.upper_rad]
 
     def command(self, torque_nm: ArrayLike, position_rad: FloatArray) -> JointCommand:
-        raw = np.asarray(torque_nm, dtype=float)
-        valid = bool(np.isfinite(raw).all())
+        # Per-joint floats: cheaper than a dozen numpy calls on length-3 arrays.
+        raw = [float(x) for x in np.asarray(torque_nm, dtype=float).ravel()]
+        qs = [float(x) for x in np.asarray(position_rad, dtype=float).ravel()]
+        n = len(self._lim)
+        if len(raw) != n or len(qs) != n:
+            raise ValueError(f"expected {n} joint torques and positions, got {len(raw)} and {len(qs)}")
+        valid = all(math.isfinite(x) for x in raw)
         if not valid:
-            raw = self._zero
-        lim = self.torque_limit_nm
-        u = np.minimum(np.maximum(raw, -lim), lim)
-        saturated = np.abs(raw) >= lim
-        volts = u / self.torque_per_volt_nm_v
-        pwm = tuple(np.rint(volts * (PWM_LIMIT_TICK / self.supply_v)).astype(int).tolist())
-        q = np.asarray(position_rad, dtype=float)
-        if not np.isfinite(q).all():
-            q = np.clip(np.nan_to_num(q, nan=0.0), self.lower_rad, self.upper_rad)
-        goal = np.minimum(np.maximum(q + u / self.position_stiffness_nm_rad, self.lower_rad), self.upper_rad)
-        return JointCommand(u, volts, pwm, goal, saturated, valid)
+            raw = [0.0] * n
+        u, volts, goal, sat, pwm = [0.0] * n, [0.0] * n, [0.0] * n, [False] * n, [0] * n
+        tpv, k_pwm, k_pos = self.torque_per_volt_nm_v, PWM_LIMIT_TICK / self.supply_v, self.position_stiffness_nm_rad
+        for j in range(n):
+            lim = self._lim[j]
+            x = raw[j]
+            sat[j] = abs(x) >= lim
+            uj = lim if x > lim else -lim if x < -lim else x
+            u[j] = uj
+            vj = uj / tpv
+            volts[j] = vj
+            pwm[j] = round(vj * k_pwm)
+            qj = qs[j] if math.isfinite(qs[j]) else 0.0
+            lo, hi = self._lo[j], self._hi[j]
+            gj = qj + uj / k_pos
+            goal[j] = lo if gj < lo else hi if gj > hi else gj
+        return JointCommand(np.array(u), np.array(volts), tuple(pwm), np.array(goal), np.array(sat), valid)
