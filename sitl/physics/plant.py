@@ -39,9 +39,12 @@ Step-function design (style.md §6): inputs are held between calls, ``advance(n)
 * rotors: ``dyntype="filter"`` actuators (first-order lag ``rotors.time_constant_s`` on the thrust,
   the small-signal equivalent of a lag on rotor speed, and what PX4 SIH does), yaw drag torque
   ``kQ·ω² = (kQ/kT)·T`` through the actuator gear, spin directions from ``Rotors.spin_directions``.
-  The thrust curve ``T/Tmax = (1-a)c + a c²``, the idle offset ``c = idle + (1-idle)·u`` when armed
-  and the per-motor scaling (faults, ``thrust_scale``) are applied to ``ctrl`` by
-  ``set_motor_commands``. Rotor speed in ``truth()`` is ``ωmax·sqrt(T/(Tmax·thrust_scale))``.
+  The command ``u`` is the ESC signal the flight stack sends (PX4's actuator output, 0..1 over the
+  full range, its PWM_MIN-like idle offset already in it): ``v = (u - idle)/(1 - idle)`` clipped to
+  0..1 is the signal above idle, and the thrust curve ``T/Tmax = (1-a)v + a v²`` is PX4's
+  ``THR_MDL_FAC`` model over that range, so the vehicle file's ``idle_command`` gives zero thrust
+  (its definition) and ``a`` is exactly what PX4 linearises. The curve and the per-motor scaling
+  (faults, ``thrust_scale``) are applied to ``ctrl`` by ``set_motor_commands``. Rotor speed in ``truth()`` is ``ωmax·sqrt(T/(Tmax·thrust_scale))``.
 * servos: ``general`` actuators, ``τ = (Kt·n/R)·V − (Kt·Ke·n²/R)·q̇`` with armature ``J·n²`` and
   damping ``b_f + link damping`` (``uamctl.model.servo_motor.MotorConstants``). The armature
   ignores the rotor's own angular momentum ``J·n·q̇`` (about 1 % of a link's), so MuJoCo conserves
@@ -106,20 +109,25 @@ def true_vehicle(vehicle: Vehicle, disturbances: Disturbances) -> Vehicle:
 
 
 def thrust_fraction(u: np.ndarray, curve_quadratic: float, idle: float, armed: bool) -> np.ndarray:
-    """ESC command to thrust/max: ``c = idle + (1-idle)·clip(u)`` when armed, 0 when disarmed."""
+    """ESC signal to thrust/max: ``v = clip((u - idle)/(1 - idle), 0, 1)``, ``(1-a)v + a v²``;
+    0 when disarmed."""
     if not armed:
         return np.zeros_like(u)
-    c = idle + (1.0 - idle) * np.clip(u, 0.0, 1.0)
-    return (1.0 - curve_quadratic) * c + curve_quadratic * c * c
+    v = np.clip((np.asarray(u, dtype=float) - idle) / (1.0 - idle), 0.0, 1.0)
+    return (1.0 - curve_quadratic) * v + curve_quadratic * v * v
 
 
 def hover_command(vehicle: Vehicle, extra_mass_kg: float = 0.0, thrust_scale: float = 1.0) -> float:
-    """The normalized motor command ``u`` (armed, all four equal) whose thrust equals the weight."""
+    """The ESC signal ``u`` (armed, all four equal) whose thrust equals the weight.
+
+    PX4's collective thrust for the same hover (its ``MPC_THR_HOVER``, thrust-linear after
+    ``THR_MDL_FAC``) is ``vehicle.hover_thrust_fraction(extra_mass_kg) / thrust_scale``.
+    """
     r = vehicle.rotors
     f = vehicle.hover_thrust_fraction(extra_mass_kg) / thrust_scale
     a = r.thrust_curve_quadratic
-    c = f if a == 0.0 else (-(1.0 - a) + math.sqrt((1.0 - a) ** 2 + 4.0 * a * f)) / (2.0 * a)
-    return (c - r.idle_command) / (1.0 - r.idle_command)
+    v = f if a == 0.0 else (-(1.0 - a) + math.sqrt((1.0 - a) ** 2 + 4.0 * a * f)) / (2.0 * a)
+    return r.idle_command + (1.0 - r.idle_command) * v
 
 
 class Plant:
@@ -307,8 +315,9 @@ class Plant:
     def set_motor_commands(self, u: ArrayLike, armed: bool = True) -> None:
         """Normalized ESC commands 0..1 (PX4 order); values outside are saturated.
 
-        Armed: ``c = idle + (1-idle)·u`` then the thrust curve; disarmed: rotors stop (lag still
-        applies). A non-finite command is a bug in the caller and raises ``ValueError``.
+        Armed: above ``idle`` the thrust curve (see the module docstring), at or below it zero
+        thrust; disarmed: rotors stop (the lag still applies). A non-finite command is a bug in the
+        caller and raises ``ValueError``.
         """
         try:
             u0, u1, u2, u3 = (float(x) for x in u)  # type: ignore[union-attr]
@@ -326,10 +335,12 @@ class Plant:
             ctrl[0:4] = 0.0
             return
         a, idle, k = self._curve_a, self._idle, self._thrust_scale
+        span = 1.0 - idle
         ms = self._motor_scale_list
         for i, ui in enumerate(self._u):
-            c = idle + (1.0 - idle) * (0.0 if ui < 0.0 else 1.0 if ui > 1.0 else ui)
-            ctrl[i] = ((1.0 - a) * c + a * c * c) * k * ms[i]
+            v = (ui - idle) / span
+            v = 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
+            ctrl[i] = ((1.0 - a) * v + a * v * v) * k * ms[i]
 
     def set_servo_voltages(self, v: ArrayLike) -> None:
         """Terminal voltages (V) per servo, servo-ID order; saturated at ±supply.

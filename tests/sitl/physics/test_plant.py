@@ -518,3 +518,17 @@ def test_payload_rests_on_its_pedestal(vehicle):
     np.testing.assert_allclose(p.truth().payload_position_ned_m, start, atol=1e-3)
     top = -(vehicle.payload.pedestal_height_m + 0.5 * vehicle.payload.height_m)
     assert start[2] == pytest.approx(top, abs=1e-9)
+
+
+def test_esc_signal_contract_with_px4_output_mapping(vehicle):
+    """PX4's output chain (THR_MDL_FAC inverse, then motor = idle + (1-idle)·v) lands exactly on the
+    thrust it asked for; the idle signal gives zero thrust, as the vehicle file defines it."""
+    r = vehicle.rotors
+    a, idle = r.thrust_curve_quadratic, r.idle_command
+    for f in (0.0, 0.1, 0.4525, 0.9, 1.0):
+        v = (-(1 - a) + math.sqrt((1 - a) ** 2 + 4 * a * f)) / (2 * a)   # PX4 thrust -> signal
+        u = idle + (1 - idle) * v
+        assert float(thrust_fraction(np.array([u]), a, idle, True)[0]) == pytest.approx(f, abs=1e-12)
+    assert float(thrust_fraction(np.array([idle * 0.5]), a, idle, True)[0]) == 0.0
+    # hover: PX4 thrust = m·g/(4·Tmax) = 0.4525, signal above idle v = 0.5969
+    assert hover_command(vehicle) == pytest.approx(idle + (1 - idle) * 0.5969, abs=2e-4)
