@@ -77,10 +77,10 @@ def quat_ned_frd_to_enu_flu_reference(q_ned_frd: ArrayLike) -> Vec:
     return _canonical(quat_mul(quat_mul(_Q_P, q_ned_frd), _Q_D))
 
 
-def _swap_frames(q: ArrayLike) -> Vec:
+def _swap_frames(q: ArrayLike) -> Vec:  # q: 4 numbers
     # q_P ⊗ (w, x, y, z) ⊗ q_D multiplied out: √½·(−(w+z), −(x+y), y−x, z−w); the map is its own
     # inverse (up to sign), so it converts in both directions. Normalized, w >= 0.
-    w, x, y, z = (float(c) for c in q)
+    w, x, y, z = (float(c) for c in np.asarray(q, dtype=float))
     a, b, c, d = -(w + z), -(x + y), y - x, z - w
     n = math.sqrt(a * a + b * b + c * c + d * d)
     if a < 0.0:

@@ -275,11 +275,11 @@ def build_mjcf(
     _sub(fixed, "geom", name="jaw_fixed", type="box", size=jaw_half, pos=(0.0, -jaw_half[1], jaw_z),
          friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
     jaw = _sub(wrist, "body", name="jaw", pos=(0.0, y_fixed, 0.0))
-    k = grip.gap_per_rad_m
+    dgap = grip.gap_per_rad_m
     # the range reaches past the open gap so that an open gripper does not rest on a joint limit
     # (an active limit is a constraint row the solver would work on every step)
     _sub(jaw, "joint", name="gripper", type="slide", axis="0 1 0", range=(0.0, 1.1 * g.max_opening_m),
-         armature=motor.reflected_inertia_kg_m2 / (k * k), damping=damping_extra / (k * k))
+         armature=motor.reflected_inertia_kg_m2 / (dgap * dgap), damping=damping_extra / (dgap * dgap))
     _sub(jaw, "inertial", pos=(0.0, jaw_half[1], -0.5 * g.length_m), mass=m_move, diaginertia=(1e-6, 1e-6, 1e-6))
     _sub(jaw, "geom", name="jaw", type="box", size=jaw_half, pos=(0.0, jaw_half[1], jaw_z),
          friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
@@ -302,17 +302,17 @@ def build_mjcf(
         _sub(equality, "weld", name="grasp", body1="wrist", body2="payload", active="false", solref="0.01 1")
 
     contact = ET.SubElement(root, "contact")
-    colliders = list(_VEHICLE_COLLIDERS) + [f"link{k}" for k, lk in enumerate(arm.links, start=1) if lk.length_m > 0.0]
+    colliders = list(_VEHICLE_COLLIDERS) + [f"link{j}" for j, lk in enumerate(arm.links, start=1) if lk.length_m > 0.0]
 
     def pair(g1: str, g2: str, mu: float) -> None:
         _sub(contact, "pair", geom1=g1, geom2=g2, condim="3", friction=(mu, mu, 0.005 * mu, 1e-4, 1e-4),
              solref=_SOLREF, solimp=_SOLIMP)
 
-    for g in colliders:
-        pair("ground", g, 1.0)
+    for name in colliders:
+        pair("ground", name, 1.0)
     if payload:
-        for g in colliders:
-            pair("payload", g, _GRIP_FRICTION if g.startswith(("jaw", "palm")) else 1.0)
+        for name in colliders:
+            pair("payload", name, _GRIP_FRICTION if name.startswith(("jaw", "palm")) else 1.0)
         pair("payload", "ground", 1.0)
         if vehicle.payload.pedestal_height_m > 0.0:
             pair("payload", "pedestal", 1.0)
@@ -328,9 +328,9 @@ def build_mjcf(
     names = [f"joint{k}" for k in range(1, len(arm.links) + 1)] + ["gripper"]
     for k, jn in enumerate(names, start=1):
         # the gripper servo acts on the gap through the mechanism: gear = servo rad per metre
-        gear = 1.0 / grip.gap_per_rad_m if jn == "gripper" else 1.0
+        servo_gear = 1.0 / grip.gap_per_rad_m if jn == "gripper" else 1.0
         _sub(act, "general", name=("servo_gripper" if jn == "gripper" else f"servo{k}"), joint=jn,
-             gear=(gear, 0, 0, 0, 0, 0), gaintype="fixed", gainprm=motor.torque_per_volt_nm_v,
+             gear=(servo_gear, 0, 0, 0, 0, 0), gaintype="fixed", gainprm=motor.torque_per_volt_nm_v,
              biastype="affine", biasprm=(0.0, 0.0, -kv), ctrlrange=(-motor.supply_v, motor.supply_v))
 
     sensor = ET.SubElement(root, "sensor")

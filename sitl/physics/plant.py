@@ -320,7 +320,7 @@ class Plant:
         caller and raises ``ValueError``.
         """
         try:
-            u0, u1, u2, u3 = (float(x) for x in u)  # type: ignore[union-attr]
+            u0, u1, u2, u3 = (float(x) for x in u)  # type: ignore[union-attr,arg-type]
         except (TypeError, ValueError):
             raise ValueError(f"set_motor_commands: need 4 commands, got {u!r}") from None
         if not math.isfinite(u0 + u1 + u2 + u3):
@@ -347,7 +347,7 @@ class Plant:
 
         A non-finite voltage or a wrong count is the caller's bug and raises ``ValueError``.
         """
-        vv = [float(x) for x in v]  # type: ignore[union-attr]
+        vv = [float(x) for x in v]  # type: ignore[union-attr,arg-type]
         if len(vv) != self.n_servos or not math.isfinite(sum(vv)):
             raise ValueError(f"set_servo_voltages: need {self.n_servos} finite voltages, got {v!r}")
         s = self._supply_v
