@@ -24,14 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from uamctl.config.schema import param
 from uamctl.control.rotation import (
     body_acceleration_from_euler,
     euler_from_quat,
     euler_rates_from_body_rates,
-    quat_conjugate,
-    quat_multiply,
     quat_normalize,
     quat_rotate_inverse,
     rotation_vector,
@@ -65,8 +64,9 @@ class AttitudePlant:
     error_form: str = param("quaternion", choices=("quaternion", "euler"), doc="attitude error: rotation vector (no gimbal lock) or seed 001's Euler angles")
 
 
-@dataclass(frozen=True, slots=True)
-class AttitudeErrors:
+class AttitudeErrors(NamedTuple):
+    """Internal to the attitude laws (a NamedTuple: built every update, cheaper than a dataclass)."""
+
     e1: Vec3                   # rad (rotation vector, or Euler-angle error)
     e2: Vec3                   # rad/s
     feedforward: Vec3          # rad/s² (body ω̇_ff, or Θ̈_d in Euler form)
@@ -91,7 +91,14 @@ def attitude_errors(state: AttitudeState, ref: AttitudeReference, form: str) -> 
         e1 = (wrap_pi(th[0] - thd[0]), wrap_pi(th[1] - thd[1]), wrap_pi(th[2] - thd[2]))
         e2 = (dth[0] - dthd[0], dth[1] - dthd[1], dth[2] - dthd[2])
         return AttitudeErrors(e1, e2, ddthd, th, dth)
-    qe = quat_multiply(quat_conjugate(quat_normalize(ref.q_wxyz)), q)
+    # q_e = conj(q_d) ⊗ q, written out (this runs every update)
+    dw, dx, dy, dz = quat_normalize(ref.q_wxyz)
+    qw, qx, qy, qz = q
+    ew = dw * qw + dx * qx + dy * qy + dz * qz
+    ex = dw * qx - dx * qw - dy * qz + dz * qy
+    ey = dw * qy + dx * qz - dy * qw - dz * qx
+    ez = dw * qz - dx * qy + dy * qx - dz * qw
+    qe = (ew, ex, ey, ez)
     e1 = rotation_vector(qe)
     wd = quat_rotate_inverse(qe, ref.angular_velocity_frd_rad_s)
     ad = quat_rotate_inverse(qe, ref.angular_acceleration_frd_rad_s2)

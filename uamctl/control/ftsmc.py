@@ -59,12 +59,12 @@ class Ftsmc:
         self.reset()
 
     def reset(self) -> None:
-        self._status = LawStatus()
+        self._status_kw: dict[str, object] = {}
         self._saturated_steps = 0
         self._updates = 0
 
     def status(self) -> LawStatus:
-        return self._status
+        return LawStatus(**self._status_kw)  # type: ignore[arg-type]
 
     def update(
         self, state: TranslationalState, reference: PositionReference, dt_s: float
@@ -86,7 +86,8 @@ class Ftsmc:
         if hsat or vsat:
             self._saturated_steps += 1
         sat3 = (hsat, hsat, vsat)
-        self._status = LawStatus(
+        # built lazily in status(): a frozen dataclass per update costs µs in the loop
+        self._status_kw = dict(
             error=(ex, ey, ez),
             error_rate=(dex, dey, dez),
             sliding_variable=(sx, sy, sz),

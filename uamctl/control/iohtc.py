@@ -79,12 +79,12 @@ class Iohtc:
 
     def reset(self) -> None:
         self._theta = [0.0, 0.0, 0.0]
-        self._status = LawStatus()
+        self._status_kw: dict[str, object] = {}
         self._saturated_steps = 0
         self._updates = 0
 
     def status(self) -> LawStatus:
-        return self._status
+        return LawStatus(**self._status_kw)  # type: ignore[arg-type]
 
     def update(
         self, state: AttitudeState, reference: AttitudeReference, dt_s: float
@@ -113,7 +113,8 @@ class Iohtc:
         self._updates += 1
         if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
             self._saturated_steps += 1
-        self._status = LawStatus(
+        # built lazily in status(): a frozen dataclass per update costs µs in the loop
+        self._status_kw = dict(
             error=e1,
             error_rate=e2,
             sliding_variable=(s3[0], s3[1], s3[2]),

@@ -19,6 +19,9 @@ pseudo-inverse mix on ``vehicle_default.toml``'s rotors (``sitl.px4.control_allo
 unit roll/pitch torque into 6.0 N·m and a unit yaw torque into 0.768 N·m; over the inertia of
 ``AttitudePlant`` that is (242, 242, 18.9) rad/s². Re-derive it for another vehicle. ``torque = J·α`` clamped to the plant's limits.
 No gyroscopic or disturbance compensation (PX4 has none): the integrator does that work.
+On a PX4 vehicle, through ``uamctl.control.rate_command`` (``ω_cmd = ω + τ_r·α`` with PX4's own
+τ_r), the P part gives ``ω_cmd ≈ ω_sp``: the chain reduces to PX4's own attitude controller,
+which is what a PX4 user compares against.
 """
 
 from __future__ import annotations
@@ -96,12 +99,12 @@ class PidAttitude:
         self._prev_w: Vec3 | None = None
         self._wdot = [0.0, 0.0, 0.0]
         self._yaw_tq = 0.0
-        self._status = LawStatus()
+        self._status_kw: dict[str, object] = {}
         self._saturated_steps = 0
         self._updates = 0
 
     def status(self) -> LawStatus:
-        return self._status
+        return LawStatus(**self._status_kw)  # type: ignore[arg-type]
 
     def rate_setpoint(self, state: AttitudeState, reference: AttitudeReference) -> tuple[Vec3, Vec3]:
         """PX4's attitude P: (ω_sp, e_q)."""
@@ -189,7 +192,8 @@ class PidAttitude:
         self._updates += 1
         if sat[0] or sat[1] or sat[2]:
             self._saturated_steps += 1
-        self._status = LawStatus(
+        # built lazily in status(): a frozen dataclass per update costs µs in the loop
+        self._status_kw = dict(
             error=(-eq[0], -eq[1], -eq[2]),  # measured − desired, PX4's 2·imag(q_e) metric
             error_rate=(-e[0], -e[1], -e[2]),
             integral=(it[0], it[1], it[2]),

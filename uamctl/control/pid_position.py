@@ -65,12 +65,12 @@ class PidPosition:
         self._int = [0.0, 0.0, 0.0]
         self._prev_v: tuple[float, float, float] | None = None
         self._vdot = [0.0, 0.0, 0.0]
-        self._status = LawStatus()
+        self._status_kw: dict[str, object] = {}
         self._saturated_steps = 0
         self._updates = 0
 
     def status(self) -> LawStatus:
-        return self._status
+        return LawStatus(**self._status_kw)  # type: ignore[arg-type]
 
     def update(
         self, state: TranslationalState, reference: PositionReference, dt_s: float
@@ -124,7 +124,8 @@ class PidPosition:
         if hsat or vsat:
             self._saturated_steps += 1
         sat3 = (hsat, hsat, vsat)
-        self._status = LawStatus(
+        # built lazily in status(): a frozen dataclass per update costs µs in the loop
+        self._status_kw = dict(
             error=(p[0] - rp[0], p[1] - rp[1], p[2] - rp[2]),
             error_rate=(v[0] - vsx, v[1] - vsy, v[2] - vsz),
             integral=(it[0], it[1], it[2]),

@@ -55,12 +55,12 @@ class AdaptiveSmc:
     def reset(self) -> None:
         k0 = self.gains.gain_initial
         self._k = [k0, k0, k0]
-        self._status = LawStatus(adaptive_gain=(k0, k0, k0))
+        self._status_kw: dict[str, object] = {"adaptive_gain": (k0, k0, k0)}
         self._saturated_steps = 0
         self._updates = 0
 
     def status(self) -> LawStatus:
-        return self._status
+        return LawStatus(**self._status_kw)  # type: ignore[arg-type]
 
     def update(
         self, state: TranslationalState, reference: PositionReference, dt_s: float
@@ -89,7 +89,8 @@ class AdaptiveSmc:
         self._updates += 1
         if hsat or vsat:
             self._saturated_steps += 1
-        self._status = LawStatus(
+        # built lazily in status(): a frozen dataclass per update costs µs in the loop
+        self._status_kw = dict(
             error=e,
             error_rate=de,
             sliding_variable=s,
