@@ -2,9 +2,7 @@
 
 PX4 takes body rates + collective thrust from the companion and closes its own rate loop, so the
 attitude laws (which output an angular acceleration ``α``, see ``AngularAccelerationCommand``) run
-one level up. The design, per body axis:
-
-PX4's rate loop with the vehicle is, to first order,
+one level up. The design, per body axis: PX4's rate loop with the vehicle is, to first order,
 ``ω̇ = (ω_sp − ω)/τ_r``: its P (and D-on-measurement) terms on a rigid body of authority
 ``A`` (rad/s² per unit normalized torque) give ``τ_r = (1 + A·K·D)/(A·K·P)`` (PX4 ``MC_*RATE_K``,
 ``_P``, ``_D``; ``px4_rate_time_constant``) plus the rotor lag. So the law's acceleration is
@@ -20,10 +18,10 @@ defaults on the default vehicle (authority (242, 242, 18.9) rad/s², see ``pid_a
 **Not offered: integrating α** (``ω_cmd ← ω_cmd + α·dt`` with a leash as anti-windup). It was
 built and measured against PX4's rate loop on the default vehicle: the second integrator's phase
 lag gave 34 % overshoot on a 20° step and a 0.9 rad divergence on seed 001's sinusoid (at 10×
-its frequency) where ``first_order`` stays within 0.33°.
+its frequency) where ``ω_cmd = ω + τ_r·α`` stays within 0.33°.
 
-The command is then clamped to ``rate_max_rad_s`` (PX4 does **not** limit offboard body rates, px4-reference
-§3.1: the companion must), and a non-finite guard returns the measured rate (zero rate error:
+The command is then clamped to ``rate_max_rad_s`` (PX4 does **not** limit offboard body rates,
+px4-reference §3.1: the companion must), and a non-finite guard returns the measured rate (zero rate error:
 PX4 holds the current rotation) or zeros if the measurement itself is not finite, with
 ``valid = False``. A law written in Euler rates maps them to body rates first
 (``uamctl.control.rotation.body_rates_from_euler_rates``); the attitude laws here already output
@@ -47,7 +45,10 @@ _DEG = math.pi / 180.0
 
 
 def px4_rate_time_constant(rate_p: float, rate_d: float, rate_k: float, authority_rad_s2: float) -> float:
-    """τ_r of PX4's rate loop on a rigid body with authority A: (1 + A·K·D) / (A·K·P)."""
+    """τ_r of PX4's rate loop on a rigid body with authority A: (1 + A·K·D) / (A·K·P).
+
+    From ``A·K·(P·(ω_sp − ω) − D·ω̇) = ω̇``; checked against the SITL's port of PX4's RateControl
+    in tests/control/test_rate_command.py (realised ω̇ within 2 % of the commanded α)."""
     akp = authority_rad_s2 * rate_k * rate_p
     if akp <= 0.0:
         raise ValueError("rate P gain and authority must be positive")

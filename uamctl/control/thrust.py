@@ -23,7 +23,11 @@ vertical acceleration vs thrust) so an unknown payload or battery sag becomes a 
 change, not an altitude error; or from ``ThrustCurve.hover_thrust_norm(mass_kg)`` when the mass
 is known (the arm + the payload the gripper holds); ``HoverThrustEstimator.rescale_mass`` moves
 the estimate at once when a known payload is grasped or released. With the curve linear this is
-PX4's own ``t = t_h·f_spec/g``.
+PX4's own ``t = t_h·f_spec/g``. Measured (tests/control/test_thrust.py, an unknown 0.4 kg payload
+hooked on the 2.3 kg vehicle in hover): the paper's GFTSMC + a fixed hover thrust sags 0.19 m for
+good; + the HTE with PX4's defaults, 0.145 m peak, back inside 1 cm after ~35 s (PX4's HTE is
+slow by design); the flight GFTSMC (integral of s) + HTE, 0.10 m peak, inside 1 cm 7 s after the
+hook; ``rescale_mass`` at the grasp, < 2 mm throughout.
 
 Battery-voltage compensation (optional): a rotor's full-command thrust scales as ``(V/V_ref)²``
 (speed ∝ voltage, thrust ∝ speed²); with ``battery_compensation`` on, ``F_max`` is scaled so the
