@@ -33,8 +33,10 @@ def _no_gravity_no_drag(plant: Plant) -> None:
     plant.model.dof_damping[0:6] = 0.0
 
 
-def test_hover_command_balances_weight(vehicle):
-    p = Plant(vehicle)
+@pytest.mark.parametrize("dt", [0.001, 0.0005])
+def test_hover_command_balances_weight(vehicle, dt):
+    p = Plant(vehicle, timestep_s=dt)
+    assert p.timestep_s == dt
     p.reset(position_ned_m=(0.0, 0.0, -5.0), joint_rad=STRAIGHT_DOWN)
     u = hover_command(vehicle)
     # the command the vehicle file predicts, found instead by bisection on MuJoCo's vertical acceleration
@@ -54,7 +56,7 @@ def test_hover_command_balances_weight(vehicle):
     # an ideal accelerometer in hover reads thrust/mass upwards: -g along FRD z (the open jaw of
     # the one-sided gripper sits 2 cm off the arm axis: a 0.2 mm CoM offset rolls the body a little)
     np.testing.assert_allclose(t.specific_force_frd_m_s2, [0.0, 0.0, -GRAVITY_M_S2], atol=5e-3)
-    p.advance(500)
+    p.advance(round(0.5 / dt))
     t = p.truth()
     assert abs(t.velocity_ned_m_s[2]) < 2e-3 and not t.on_ground
     np.testing.assert_allclose(t.angular_velocity_frd_rad_s, 0.0, atol=5e-3)
