@@ -163,7 +163,8 @@ class SimControl:
             elif kind == "servo" and len(args) == 3 and args[1] == "stall":
                 self.servo_stall(int(args[0]), _num(args[2], spec, "torque"), at=at_s)
             elif kind == "rc" and len(args) == 4:
-                self.rc(*(_num(a, spec, "stick") for a in args), at=at_s)
+                sticks = [_num(a, spec, "stick") for a in args]
+                self.rc(sticks[0], sticks[1], sticks[2], sticks[3], at=at_s)
             elif kind == "payload" and args in (["attach"], ["release"]):
                 self.payload(args[0] == "attach", at=at_s)
             else:

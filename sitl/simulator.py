@@ -25,7 +25,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -35,10 +35,18 @@ from sitl.px4.interface import FlightStack, ManualControl, Severity
 from sitl.types import BatteryState, EstimatorOutput, ImuSample, TruthState, Vec
 from uamctl.config.schema import param
 
+if TYPE_CHECKING:
+    from sitl.control_channel import SimControl
+    from sitl.px4.params import ParamStore
+    from sitl.servo.pty_host import PtyServoHost
+    from uamctl.model.vehicle import Vehicle
+
 _NEVER = 1 << 62
 
 
 class PlantLike(Protocol):
+    """``sitl.physics.plant.Plant`` as the simulator and the control channel use it."""
+
     timestep_s: float
 
     def set_motor_commands(self, u: Vec, armed: bool = True) -> None: ...
@@ -52,6 +60,19 @@ class PlantLike(Protocol):
     def servo_positions_rad(self) -> Vec: ...
 
     def servo_velocities_rad_s(self) -> Vec: ...
+
+    def set_wind(self, wind_ned_m_s: Vec | list[float], gust_sigma_m_s: float | None = None,
+                 gust_time_constant_s: float | None = None) -> None: ...
+
+    def fail_motor(self, i: int, thrust_scale: float = 0.0) -> None: ...
+
+    def set_joint_load(self, servo_index: int, torque_nm: float) -> None: ...
+
+    def set_point_mass(self, slot: int, mass_kg: float, position_frd_m: Vec | list[float]) -> None: ...
+
+    def attach_payload(self) -> None: ...
+
+    def release_payload(self) -> None: ...
 
 
 class SensorsLike(Protocol):
@@ -323,10 +344,10 @@ class SitlOptions:
 @dataclass(slots=True)
 class SitlRuntime:
     sim: Simulator
-    control: object            # sitl.control_channel.SimControl
-    params: object             # sitl.px4.params.ParamStore
+    control: SimControl
+    params: ParamStore
     links: dict[str, Link]
-    servo_host: object | None = None
+    servo_host: PtyServoHost | None = None
 
     def describe(self) -> list[str]:
         lines = [lk.describe() for lk in self.links.values()]
@@ -340,14 +361,14 @@ class SitlRuntime:
             self.servo_host.stop()
 
 
-def make_sensors(vehicle: object, params: object, seed: int) -> SensorsLike:
+def make_sensors(vehicle: Vehicle, params: ParamStore, seed: int) -> SensorsLike:
     """The sensor models of ``sitl.sensors`` behind the simulator's ``sample`` contract."""
     from sitl.sensors import SensorSuite  # noqa: PLC0415 (heavy, and owned by the physics helper)
 
     return SensorSuite(vehicle, params=params, seed=seed)
 
 
-def make_stack(vehicle: object, params: object) -> FlightStack:
+def make_stack(vehicle: Vehicle, params: ParamStore) -> FlightStack:
     from sitl.px4.stack import Px4Stack  # noqa: PLC0415
 
     return Px4Stack(params, vehicle)
@@ -374,7 +395,8 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
         with open(options.params_path, encoding="utf-8") as fh:
             params.load_qgc_params(fh.read())
     key = load_signing_key(options.signing_key_path) if options.signing_key_path else None
-    disturbances = Disturbances(wind_ned_m_s=tuple(options.wind_ned_m_s), gust_sigma_m_s=options.gust_sigma_m_s)
+    wn, we, wd = options.wind_ned_m_s
+    disturbances = Disturbances(wind_ned_m_s=(float(wn), float(we), float(wd)), gust_sigma_m_s=options.gust_sigma_m_s)
     plant = Plant(vehicle, timestep_s=options.physics_dt_s, seed=options.seed, disturbances=disturbances)
     sensors = sensors if sensors is not None else make_sensors(vehicle, params, options.seed)
     stack = stack if stack is not None else make_stack(vehicle, params)
@@ -405,17 +427,22 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
     # Every link direction gets its own generator, all derived from the one seed.
     fault_seeds = iter(np.random.SeedSequence([options.seed, 0x4C494E4B]).generate_state(6))
 
-    def faults() -> dict[str, LinkFaults]:
-        return {"faults_in": LinkFaults(seed=int(next(fault_seeds))), "faults_out": LinkFaults(seed=int(next(fault_seeds)))}
+    def faults() -> tuple[LinkFaults, LinkFaults]:
+        return LinkFaults(seed=int(next(fault_seeds))), LinkFaults(seed=int(next(fault_seeds)))
 
     try:
         if options.udp:
             # PX4 SITL starts its UDP instances with -r 4000000 (4 MB/s).
-            add("api", UdpLink("api", options.api_local_port, options.api_port, **faults()), LinkMode.ONBOARD, 4e6, 0)
-            add("gcs", UdpLink("gcs", options.gcs_local_port, options.gcs_port, **faults()), LinkMode.NORMAL, 4e6, 1)
+            fi, fo = faults()
+            add("api", UdpLink("api", options.api_local_port, options.api_port, faults_in=fi, faults_out=fo),
+                LinkMode.ONBOARD, 4e6, 0)
+            fi, fo = faults()
+            add("gcs", UdpLink("gcs", options.gcs_local_port, options.gcs_port, faults_in=fi, faults_out=fo),
+                LinkMode.NORMAL, 4e6, 1)
         if options.serial_pty:
             # The companion's TELEM2 is MAVLink instance 1: its mode and rate parameters apply.
-            link = PtySerialLink("serial", options.serial_baud, symlink_path=options.serial_pty, **faults())
+            fi, fo = faults()
+            link = PtySerialLink("serial", options.serial_baud, symlink_path=options.serial_pty, faults_in=fi, faults_out=fo)
             mode = LinkMode.NORMAL if int(params.get("MAV_1_MODE")) == 0 else LinkMode.ONBOARD
             add("serial", link, mode, datarate_bytes_s(int(params.get("MAV_1_RATE")), options.serial_baud), 2)
     except (OSError, ValueError):

@@ -69,7 +69,7 @@ class PtySerialLink(Link):
         return n / self.bytes_per_s
 
     def _read_os(self, now_s: float) -> list[bytes]:
-        out = []
+        out: list[bytes] = []
         while True:
             try:
                 data = os.read(self._master, 4096)

@@ -53,7 +53,7 @@ class UdpLink(Link):
         return f"{self.name}: udp {self.local_address[0]}:{self.local_address[1]} -> {self.remote[0]}:{self.remote[1]}"
 
     def _read_os(self, now_s: float) -> list[bytes]:
-        out = []
+        out: list[bytes] = []
         while True:
             try:
                 data, addr = self._sock.recvfrom(MAX_DATAGRAM)

@@ -30,8 +30,11 @@ HASH_CHECK_INDEX = 0xFFFF
 
 
 class SetResult(Protocol):
-    ok: bool
-    message: str
+    @property
+    def ok(self) -> bool: ...
+
+    @property
+    def message(self) -> str: ...
 
 
 class ParamBackend(Protocol):

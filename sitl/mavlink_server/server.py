@@ -464,7 +464,9 @@ class Px4MavlinkServer:
             self.stats.commands_deduplicated += 1
             self._ack(command, cached.result.result, src, now_s)
             return
-        vc = VehicleCommand(command, *params, source_system=src[0], source_component=src[1], from_external=True)
+        p1, p2, p3, p4, p5, p6, p7 = params
+        vc = VehicleCommand(command, p1, p2, p3, p4, p5, p6, p7, source_system=src[0], source_component=src[1],
+                            from_external=True)
         result = self.stack.handle_command(vc, now_s)
         self._statustexts(result.messages)
         self._acks[key] = _CachedAck(result, now_s)
@@ -496,12 +498,12 @@ class Px4MavlinkServer:
                 interval = -1
             self._send(M.MAVLink_message_interval_message(msg_id & 0xFFFF, interval), now_s)
             return MavResult.ACCEPTED
-        msg_id = LEGACY_REQUESTS.get(command)
-        if msg_id is None:
-            if not math.isfinite(params[0]):
-                return MavResult.DENIED
-            msg_id = int(round(params[0]))
-        return self._request_message(msg_id, now_s)
+        legacy = LEGACY_REQUESTS.get(command)
+        if legacy is not None:
+            return self._request_message(legacy, now_s)
+        if not math.isfinite(params[0]):
+            return MavResult.DENIED
+        return self._request_message(int(round(params[0])), now_s)
 
     def _set_message_interval(self, params: tuple[float, ...], now_s: float) -> MavResult:
         p1, p2, p3, p4, _p5, _p6, p7 = params

@@ -126,7 +126,10 @@ def run(args: argparse.Namespace) -> int:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, sim.stop)
-        await sim.run_realtime(args.speed, args.duration, on_tick=lambda _s: channel.poll())
+        def tick(_sim: object) -> None:
+            channel.poll()
+
+        await sim.run_realtime(args.speed, args.duration, on_tick=tick)
 
     try:
         asyncio.run(main())
