@@ -408,9 +408,16 @@ class EmulatedServo:
             self._set("Bus Watchdog", -1)
             self._set("Profile Velocity", 0)
             self._set("Profile Acceleration", 0)
-            self._set("Goal Position", round(self._present_pos_ticks()))
-            self._set("Goal PWM", 0)
-            self._set("Goal Velocity", 0)
+            # "The DYNAMIXEL will stop": hold where it is in the position modes, zero the goal
+            # that drives it in the others (Goal PWM stays the PID's limit in position mode).
+            if self._mode == ct.MODE_PWM:
+                self._set("Goal PWM", 0)
+            elif self._mode == ct.MODE_VELOCITY:
+                self._set("Goal Velocity", 0)
+            elif self._mode == ct.MODE_CURRENT and self._has_goal_current:
+                self._set("Goal Current", 0)
+            else:
+                self._set("Goal Position", round(self._present_pos_ticks()))
             self._reload()
             self._traj_pos = float(self._goal_pos)
             self._traj_vel = 0.0

@@ -128,15 +128,27 @@ class PtyServoHost:
                 pass  # nobody has the port open: the reply is lost, as on a real bus
         return None
 
+    BENCH_TICK_S = 0.02
+    """With a bench plant, integrate it at least this often, so that a packet after a long
+    silence does not wait for seconds of catch-up integration (50 wake-ups/s, not a busy loop)."""
+
+    def _tick_bench(self) -> None:
+        if self.bus.bench is not None:
+            with self.lock:
+                self.bus.advance_bench(self.clock())
+
     def _run(self) -> None:
+        idle = self.BENCH_TICK_S if self.bus.bench is not None else 0.5
         while not self._stop.is_set():
             wait = self._flush_due()
-            timeout = 0.5 if wait is None else wait
+            timeout = idle if wait is None else min(wait, idle)
             readable, _, _ = select.select([self._master, self._wake_r], [], [], timeout)
             if self._wake_r in readable:
                 os.read(self._wake_r, 64)
             if self._master in readable:
                 self._read_master()
+            else:
+                self._tick_bench()
 
     def start(self) -> PtyServoHost:
         if self._thread is None:
@@ -187,11 +199,52 @@ class PtyServoHost:
             self._read_master()
             rearm()
 
+        async def bench_ticks() -> None:
+            while True:
+                await asyncio.sleep(self.BENCH_TICK_S)
+                self._tick_bench()
+
         loop.add_reader(self._master, on_readable)
+        ticker = asyncio.create_task(bench_ticks()) if self.bus.bench is not None else None
         try:
             await asyncio.Event().wait()
         finally:
             loop.remove_reader(self._master)
+            if ticker is not None:
+                ticker.cancel()
             if timer is not None:
                 timer.cancel()
             self.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sitl.servo.pty_host``: emulated arm servos on a PTY, for bench tools and tests
+    that want the servos in another process (e.g. the busy-polling SDK in the same process would
+    starve the emulator thread of the GIL). Prints the path, serves until SIGINT/SIGTERM."""
+    import argparse
+    import signal
+
+    from uamctl.model.vehicle import load_vehicle
+
+    ap = argparse.ArgumentParser(prog="python -m sitl.servo.pty_host", description=main.__doc__)
+    ap.add_argument("--link", metavar="PATH", help="stable symlink to the PTY slave")
+    ap.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: the built-in vehicle)")
+    ap.add_argument("--baud", type=int, default=None, help="servo baud (default: the vehicle's servo.baud)")
+    ap.add_argument("--return-delay-tick", type=int, default=None, help="Return Delay Time register (x2 us)")
+    args = ap.parse_args(argv)
+    bus = ServoBus(load_vehicle(args.vehicle), bench=True, baud=args.baud, return_delay_tick=args.return_delay_tick)
+    host = PtyServoHost(bus, link_path=args.link)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    host.start()
+    print(host.path, flush=True)
+    try:
+        stop.wait()
+    finally:
+        host.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -13,6 +13,7 @@ from uamctl.dynamixel import control_table as ct
 from uamctl.model.vehicle import load_vehicle
 
 VEH = load_vehicle()
+SLOW = ["--reply-timeout-ms", "250"]  # emulator thread on a loaded shared test machine
 
 
 @pytest.fixture
@@ -23,7 +24,7 @@ def host():
 
 
 def test_scan_prints_each_servo(host, capsys):
-    assert main(["arm", "scan", "--port", host.path, "--ids", "1,2,3,4"]) == 0
+    assert main(["arm", "scan", "--port", host.path, *SLOW, "--ids", "1,2,3,4"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].split()[:3] == ["ID", "model", "fw"]
     row2 = out[2].split()
@@ -34,7 +35,7 @@ def test_scan_prints_each_servo(host, capsys):
 
 def test_scan_reports_missing_and_hardware_errors(host, capsys):
     host.bus.devices[3].inject_hardware_error(ct.HW_OVERLOAD)
-    assert main(["arm", "scan", "--port", host.path, "--ids", "3,9", "--json"]) == 1
+    assert main(["arm", "scan", "--port", host.path, *SLOW, "--ids", "3,9", "--json"]) == 1
     captured = capsys.readouterr()
     res = json.loads(captured.out)
     assert res["missing"] == [9]
@@ -43,27 +44,27 @@ def test_scan_reports_missing_and_hardware_errors(host, capsys):
 
 
 def test_move_and_home(host, capsys):
-    assert main(["arm", "move", "10", "20", "-30", "--port", host.path, "--json"]) == 0
+    assert main(["arm", "move", "10", "20", "-30", "--port", host.path, *SLOW, "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["arrived"] and res["position_deg"] == pytest.approx([10, 20, -30], abs=1.0)
-    assert main(["arm", "home", "--port", host.path]) == 0
+    assert main(["arm", "home", "--port", host.path, *SLOW]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].startswith("upper_arm") and "target    83.08°" in lines[1]
 
 
 def test_bad_input_is_explained(host, capsys, tmp_path):
-    assert main(["arm", "move", "10", "200", "0", "--port", host.path]) == 2
+    assert main(["arm", "move", "10", "200", "0", "--port", host.path, *SLOW]) == 2
     assert "upper_arm: target 200.0° outside the limits [-100.3°, 100.3°]" in capsys.readouterr().err
-    assert main(["arm", "move", "10", "--port", host.path]) == 2
+    assert main(["arm", "move", "10", "--port", host.path, *SLOW]) == 2
     assert "move needs 3 angles" in capsys.readouterr().err
     assert main(["arm", "scan", "--port", str(tmp_path / "nope")]) == 2
     assert "cannot open the servo bus" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        main(["arm", "scan", "--port", host.path, "--ids", "1,x"])
+        main(["arm", "scan", "--port", host.path, *SLOW, "--ids", "1,x"])
 
 
 def test_scan_at_the_wrong_baud_finds_nothing(host, capsys):
     # The PTY host sees the baud our pyserial set; 1 Mbps servos do not hear 57600.
-    assert main(["arm", "scan", "--port", host.path, "--baud", "57600", "--ids", "1,2"]) == 1
+    assert main(["arm", "scan", "--port", host.path, *SLOW, "--baud", "57600", "--ids", "1,2"]) == 1
     err = capsys.readouterr().err
     assert "no answer from servo(s) 1, 2" in err and "baud rate" in err

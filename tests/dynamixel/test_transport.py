@@ -23,6 +23,9 @@ from uamctl.dynamixel.transport import BusOpenError, SerialBusTransport
 from uamctl.model.vehicle import load_vehicle
 
 VEH = load_vehicle()
+# The emulator runs in a thread of this process on a shared, loaded test machine: allow a slow
+# answer (what is tested here is behaviour, not latency; the benchmark measures that).
+CFG = m.MasterConfig(timeout_s=0.25)
 
 
 @pytest.fixture
@@ -42,7 +45,7 @@ async def test_transport_ping_read_state_over_pty(baud):
 
 
 async def _ping_read_state(host, baud):
-    async with SerialBusTransport(m.BusMaster(m.MasterConfig(baud=baud)), host.path) as t:
+    async with SerialBusTransport(m.BusMaster(m.MasterConfig(baud=baud, timeout_s=0.25)), host.path) as t:
         assert host.line_baud() == baud
         r = await t.ping(1)
         assert (r.model_number, r.firmware_version, r.timed_out) == (1060, 46, False)
@@ -56,7 +59,7 @@ async def _ping_read_state(host, baud):
 
 
 async def test_arm_bus_setup_move_and_watchdog(host):
-    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+    async with SerialBusTransport(m.BusMaster(CFG), host.path) as t:
         arm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(watchdog_s=0.1))
         await arm.setup()
         dev = host.bus.devices[2]
@@ -77,12 +80,20 @@ async def test_arm_bus_setup_move_and_watchdog(host):
         assert r.data == b"\xff"
         r = await t.write_item(2, "Goal Position", 2100)
         assert r.error.number == 4  # goal items locked (Data Range Error) until the watchdog is cleared
-        await arm.setup()  # clears it
+        # Our next cycle sees its own 0.25 s gap, re-arms the watchdog, and the arm obeys again.
+        target = (0.0, 1.0, -1.5)
+        for _ in range(200):
+            state = await arm.cycle(target)
+            if all(abs(a - b) < 0.01 for a, b in zip(state.joint_pos_rad, target, strict=True)):
+                break
+            await asyncio.sleep(0.005)
+        assert arm.watchdog_rearms >= 1  # more if this loaded test machine stalled us > 100 ms again
+        assert state.joint_pos_rad == pytest.approx(target, abs=0.01)
         assert host.bus.devices[2].get("Bus Watchdog") == 5
 
 
 async def test_arm_bus_torque_off_on_hardware_error(host):
-    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+    async with SerialBusTransport(m.BusMaster(CFG), host.path) as t:
         arm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(watchdog_s=0.0))
         await arm.setup()
         with host.lock:
@@ -98,7 +109,7 @@ async def test_arm_bus_torque_off_on_hardware_error(host):
 async def test_arm_bus_pwm_mode_sends_model_torques(host):
     from uamctl.model.servo_motor import torque_to_pwm_tick
 
-    async with SerialBusTransport(m.BusMaster(), host.path) as t:
+    async with SerialBusTransport(m.BusMaster(CFG), host.path) as t:
         arm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(mode="pwm", watchdog_s=0.0))
         await arm.setup()
         devs = host.bus.devices

@@ -40,6 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: the built-in vehicle)")
     p.add_argument("--timeout", type=float, default=5.0, metavar="S", help="move/home: seconds to wait for arrival")
     p.add_argument("--tolerance-deg", type=float, default=1.0, metavar="DEG", help="move/home: arrival tolerance")
+    p.add_argument("--reply-timeout-ms", type=float, default=34.0, metavar="MS",
+                   help="wait this long beyond the airtime for a servo's reply (USB adapters add up to 2 x 16 ms)")
     p.add_argument("--json", action="store_true", help="machine-readable output (one JSON object)")
     p.set_defaults(func=run)
 
@@ -58,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
     baud = args.baud if args.baud is not None else vehicle.servo.baud
     if not 9600 <= baud <= 4_500_000:
         return _fail(f"--baud {baud}: the servo bus runs at 9600 to 4500000 bit/s", 2)
+    if not 0.5 <= args.reply_timeout_ms <= 1000.0:
+        return _fail(f"--reply-timeout-ms {args.reply_timeout_ms}: use 0.5 to 1000 ms", 2)
     if args.action == "scan":
         if args.angles_deg:
             return _fail("scan takes no angles", 2)
@@ -88,7 +92,8 @@ async def _open(args: argparse.Namespace, vehicle: Vehicle, baud: int):  # type:
     from uamctl.dynamixel.master import BusMaster, MasterConfig
     from uamctl.dynamixel.transport import SerialBusTransport
 
-    master = BusMaster(MasterConfig(baud=baud), table=ct.TABLES[vehicle.servo.model])
+    master = BusMaster(MasterConfig(baud=baud, timeout_s=args.reply_timeout_ms / 1000.0),
+                       table=ct.TABLES[vehicle.servo.model])
     return await SerialBusTransport(master, args.port).open()
 
 

@@ -165,6 +165,10 @@ class ArmBus:
         self.table = table
         self.supervisor = ArmSupervisor(self.config)
         self.fault: str | None = None
+        self.watchdog_rearms = 0
+        """Times a gap in our own cycles longer than the Bus Watchdog made us re-arm it."""
+        self._watchdog_ticks = 0
+        self._last_cycle_s: float | None = None
 
     @classmethod
     def from_vehicle(cls, client: BusClient, vehicle: Vehicle, config: ArmBusConfig | None = None) -> ArmBus:
@@ -184,6 +188,7 @@ class ArmBus:
         wd_ticks = round(cfg.watchdog_s / ct.BUS_WATCHDOG_S_PER_TICK)
         if cfg.watchdog_s > 0 and wd_ticks == 0:
             wd_ticks = 1
+        self._watchdog_ticks = wd_ticks
         for i in self.geometry.all_ids:
             await self._write(i, "Torque Enable", 0)
             mode = ct.MODE_PWM if (cfg.mode == "pwm" and i != self.geometry.gripper_id) else ct.MODE_POSITION
@@ -247,7 +252,20 @@ class ArmBus:
         await self._write(self.geometry.gripper_id, "Goal Position", tick)
 
     async def cycle(self, angles_rad: Sequence[float] | None = None) -> ArmState:
-        """One arm period: SYNC WRITE goals (if any), SYNC READ state, failsafe check."""
+        """One arm period: SYNC WRITE goals (if any), SYNC READ state, failsafe check.
+
+        If our own cycles stalled for longer than the Bus Watchdog (the servos have stopped and
+        lock their goals, answering only with errors nobody sees on a SYNC WRITE), the watchdog
+        is cleared and re-armed first, counted in ``watchdog_rearms``.
+        """
+        now = self.client.clock()
+        if (self._watchdog_ticks and self._last_cycle_s is not None
+                and now - self._last_cycle_s > self._watchdog_ticks * ct.BUS_WATCHDOG_S_PER_TICK):
+            ids = self.geometry.all_ids
+            await self.client.sync_write_item("Bus Watchdog", {i: 0 for i in ids})
+            await self.client.sync_write_item("Bus Watchdog", {i: self._watchdog_ticks for i in ids})
+            self.watchdog_rearms += 1
+        self._last_cycle_s = now
         if angles_rad is not None and self.fault is None:
             await self.command_positions(angles_rad)
         state = await self.read_state()
