@@ -1,9 +1,9 @@
 """Servo bus benchmark: one arm cycle (SYNC WRITE goals + SYNC READ state) over a PTY, ours vs
 the official dynamixel_sdk in the same run, and codec cost per packet. JSON lines on stdout.
-CPU per cycle is the whole process (it includes the emulator thread, the same for both).
+The emulator runs in a child process; CPU per cycle is the master's process only.
 
 The emulated servos (``sitl.servo``) answer at 1 Mbps with Return Delay Time 0 and honest reply
-timing (airtime at the baud), served from a thread. Both masters do the same work per cycle:
+timing (airtime at the baud), served from a child process (``python -m sitl.servo.pty_host``). Both masters do the same work per cycle:
 SYNC WRITE Goal Position to the 3 joints and SYNC READ of 23 bytes (Present PWM … Temperature)
 from all 4 servos. Note the SDK busy-polls its port while waiting (one core spins), ours waits in
 the asyncio loop.
@@ -12,15 +12,21 @@ the asyncio loop.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
+import os
+import signal
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from collections.abc import Iterator
 
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler
 from dynamixel_sdk.protocol2_packet_handler import Protocol2PacketHandler
 
 from sitl.servo.bus import ServoBus
-from sitl.servo.pty_host import PtyServoHost
 from uamctl.dynamixel import master as m
 from uamctl.dynamixel import protocol as p
 from uamctl.dynamixel.transport import SerialBusTransport
@@ -40,14 +46,24 @@ def pct(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, int(q * len(xs)))]
 
 
-def host() -> PtyServoHost:
-    return PtyServoHost(ServoBus(load_vehicle(), bench=True, return_delay_tick=0)).start()
+@contextlib.contextmanager
+def host() -> Iterator[str]:
+    """Emulated servos in a child process (no GIL sharing with the master under test)."""
+    with tempfile.TemporaryDirectory() as d:
+        link = os.path.join(d, "ttyDXL")
+        proc = subprocess.Popen([sys.executable, "-m", "sitl.servo.pty_host", "--link", link,
+                                 "--return-delay-tick", "0"], stdout=subprocess.PIPE, text=True)
+        try:
+            assert proc.stdout is not None and proc.stdout.readline().strip() == link
+            yield link
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=10)
 
 
 async def ours(fast: bool = False) -> tuple[list[float], float]:
-    h = host()
-    try:
-        async with SerialBusTransport(m.BusMaster(m.MasterConfig(baud=1_000_000)), h.path) as t:
+    with host() as path:
+        async with SerialBusTransport(m.BusMaster(m.MasterConfig(baud=1_000_000)), path) as t:
             out = []
             cpu0 = time.process_time()
             for k in range(CYCLES + 20):
@@ -61,13 +77,15 @@ async def ours(fast: bool = False) -> tuple[list[float], float]:
                 if k >= 20:
                     out.append(dt)
             return out, (time.process_time() - cpu0) / (CYCLES + 20)
-    finally:
-        h.stop()
 
 
 def sdk() -> tuple[list[float], float]:
-    h = host()
-    port = PortHandler(h.path)
+    with host() as path:
+        return _sdk(path)
+
+
+def _sdk(path: str) -> tuple[list[float], float]:
+    port = PortHandler(path)
     try:
         assert port.openPort() and port.setBaudRate(1_000_000)
         ph = PacketHandler(2.0)
@@ -92,7 +110,6 @@ def sdk() -> tuple[list[float], float]:
         return out, (time.process_time() - cpu0) / (CYCLES + 20)
     finally:
         port.closePort()
-        h.stop()
 
 
 def codec() -> None:
