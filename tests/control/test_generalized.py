@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uamctl.control.ftsmc import ftsmc_axis
 from uamctl.control.generalized import (
@@ -92,3 +94,22 @@ def test_generalized_smc_adapts_and_resets():
     assert np.all(np.isfinite(cmd.tau))
     law.reset()
     assert law.status().adaptive_gain.size == 0
+
+
+finite = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    xi=st.lists(finite, min_size=4, max_size=4),
+    xd=st.lists(finite, min_size=4, max_size=4),
+    ref=st.lists(finite, min_size=12, max_size=12),
+    diag=st.lists(st.floats(min_value=0.01, max_value=100.0), min_size=4, max_size=4),
+    bias=st.lists(finite, min_size=8, max_size=8),
+)
+def test_generalized_laws_finite_for_finite_input(xi, xd, ref, diag, bias):
+    state = GeneralizedState(np.array(xi), np.array(xd), np.diag(diag), np.array(bias[:4]), np.array(bias[4:]))
+    r = GeneralizedReference(np.array(ref[:4]), np.array(ref[4:8]), np.array(ref[8:]))
+    for _gains_t, law_t in GENERALIZED_LAWS.values():
+        cmd = law_t().update(state, r, 0.004)
+        assert np.all(np.isfinite(cmd.tau)) and np.all(np.isfinite(cmd.xi_ddot_desired))

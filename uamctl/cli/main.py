@@ -26,6 +26,7 @@ COMMANDS: tuple[str, ...] = (
     "uamctl.cli.sitl",
     "uamctl.cli.arm",
     "uamctl.cli.armcheck",
+    "uamctl.cli.laws",
 )
 
 
