@@ -122,6 +122,8 @@ class EmulatedServo:
                                    / (motor.kt_nm_a * motor.gear_ratio))
         self.joint_pos_rad = 0.0
         self.joint_vel_rad_s = 0.0
+        self.eeprom_writes = 0
+        """Successful writes that touched an EEPROM item (real EEPROM wears out)."""
         self._factory_eeprom()
         self._eeprom_overrides = {}  # construction-time settings; FACTORY_RESET restores ROBOTIS values
         self._boot(now_s=None)
@@ -529,6 +531,8 @@ class EmulatedServo:
                     self.mem[target] = value & 0xFF
                 continue
             self._apply(it, value, now_s)
+        if any(it.area is ct.Area.EEPROM for it, _ in items):
+            self.eeprom_writes += 1
         self._reload()
         return ErrorNumber.NONE
 

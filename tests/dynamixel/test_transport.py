@@ -64,6 +64,9 @@ async def test_arm_bus_setup_move_and_watchdog(host):
         await arm.setup()
         dev = host.bus.devices[2]
         assert dev.return_delay_s == 0.0 and dev.get("Bus Watchdog") == 5 and dev.torque_enabled
+        assert dev.eeprom_writes == 1  # Return Delay Time 250 -> 0; Operating Mode already 3
+        await arm.setup()
+        assert dev.eeprom_writes == 1  # nothing changed: no EEPROM write at the second start-up
         target = (0.3, 0.5, -0.8)
         state = None
         for _ in range(200):  # cycles at ~5 ms keep the watchdog fed

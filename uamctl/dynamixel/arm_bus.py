@@ -9,7 +9,7 @@ bug (or the user's typo on the CLI) and raises :class:`JointLimitError`.
 
 Setup writes, per servo: Torque Enable 0 → Operating Mode (3 position or 16 PWM) → Return Delay
 Time → Bus Watchdog → Torque Enable 1 (EEPROM items are locked while torque is on, so the order
-matters). The Bus Watchdog makes each servo stop by itself if the companion stops talking to it
+matters; EEPROM items are read first and written only when they differ, to spare the EEPROM). The Bus Watchdog makes each servo stop by itself if the companion stops talking to it
 (e.g. the Pi crashes mid-flight): a failsafe that does not depend on our code running.
 
 ``cycle()`` is one arm period: one SYNC WRITE of the goals and one SYNC READ of the state.
@@ -182,6 +182,17 @@ class ArmBus:
         if not r.error.ok:
             raise ServoBusError(f"servo {dxl_id}: {name} = {value} refused: {r.error.describe()}")
 
+    async def _ensure_eeprom(self, dxl_id: int, name: str, value: int) -> None:
+        """Write an EEPROM item only if it differs: EEPROM has limited write cycles and this runs
+        at every start-up of the companion."""
+        it = self.table[name]
+        r = await self.client.read(dxl_id, it.address, it.size)
+        if r.data is None:
+            raise ServoBusError(f"servo {dxl_id}: no answer reading {name}"
+                                + (f" ({r.error.describe()})" if r.error else ""))
+        if it.decode(r.data) != value:
+            await self._write(dxl_id, name, value)
+
     async def setup(self) -> None:
         """Torque off → mode → return delay → watchdog → profile → torque on, for every servo."""
         cfg = self.config
@@ -192,8 +203,8 @@ class ArmBus:
         for i in self.geometry.all_ids:
             await self._write(i, "Torque Enable", 0)
             mode = ct.MODE_PWM if (cfg.mode == "pwm" and i != self.geometry.gripper_id) else ct.MODE_POSITION
-            await self._write(i, "Operating Mode", mode)
-            await self._write(i, "Return Delay Time", round(cfg.return_delay_us / 2))
+            await self._ensure_eeprom(i, "Operating Mode", mode)
+            await self._ensure_eeprom(i, "Return Delay Time", round(cfg.return_delay_us / 2))
             await self._write(i, "Bus Watchdog", 0)  # clears a previous watchdog error
             if mode == ct.MODE_POSITION:
                 prof = round(cfg.profile_velocity_rad_s / ct.VELOCITY_RAD_S_PER_TICK)

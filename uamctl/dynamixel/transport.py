@@ -5,6 +5,11 @@ raw mode and the baud rate, also on a PTY), its fd is made non-blocking and watc
 ``loop.add_reader``; writes that do not fit go out through ``loop.add_writer``. Every request
 method submits a transaction to the master with the clock's ``now`` and returns an awaitable
 that resolves to the master's typed result event for that transaction.
+
+On real hardware through an FTDI USB adapter (U2D2), the adapter's latency timer (16 ms by
+default, ``/sys/bus/usb-serial/devices/ttyUSB0/latency_timer``) dominates the round trip; set it
+to 1 for a fast arm cycle, and the master's ``timeout_s`` accordingly. The Pi's own UART with a
+half-duplex buffer has no such delay.
 """
 
 from __future__ import annotations
