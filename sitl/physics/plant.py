@@ -16,7 +16,8 @@ Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only thi
     plant.set_wind(wind_ned_m_s, gust_sigma_m_s=None, gust_time_constant_s=None)
     plant.fail_motor(i, thrust_scale=0.0)       # thrust loss of one motor (1.0 = restore)
     plant.set_joint_load(servo_index, torque_nm)  # external torque on one servo output (stall)
-    plant.set_point_mass(slot, mass_kg, position_frd_m)  # mass on the frame (slots: config + 2)
+    plant.set_point_mass(slot, mass_kg, position_frd_m)  # mass on the frame (slots: config + 2),
+                                                # folded into the airframe body's inertial
     plant.set_model_error(mass_scale=None, inertia_scale=None, thrust_scale=None)
     plant.attach_payload()  /  plant.release_payload()   # a grasp done / undone by fiat
     plant.payload_attached, plant.on_ground(), plant.total_mass_kg(), plant.wind_ned_m_s
@@ -146,11 +147,15 @@ class Plant:
         self.disturbances = disturbances
         self._true = true_vehicle(vehicle, disturbances)
         n_links = len(vehicle.arm.links)
+        # Point masses on the frame are folded into the airframe body's inertial (mass, CoM, inertia),
+        # not added as bodies: every body costs time in every step, and a slot must change at run time.
         slots = list(disturbances.point_masses) + [
             PointMass(mass_kg=0.0, position_frd_m=(0.0, 0.0, 0.0)) for _ in range(SPARE_MASS_SLOTS)
         ]
-        xml = build_mjcf(self._true, payload=True, extra_masses=[(max(p.mass_kg, 1e-9), p.position_frd_m) for p in slots],
-                         timestep_s=timestep_s)
+        self._point_masses = [(p.mass_kg, np.array(p.position_frd_m, dtype=float)) for p in slots]
+        self._airframe_mass_kg = self._true.body.mass_kg
+        self._airframe_inertia = np.array(self._true.body.inertia_kg_m2, dtype=float)
+        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s)
         self.model = mujoco.MjModel.from_xml_string(xml)
         apply_body_drag(self.model, self._true)
         self.data = mujoco.MjData(self.model)
@@ -178,10 +183,7 @@ class Plant:
             return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
 
         self._b_vehicle, self._b_wrist, self._b_payload = bid("vehicle"), bid("wrist"), bid("payload")
-        self._mass_slots = [bid(f"extra_mass{k}") for k in range(len(slots))]
-        for k, p in enumerate(slots):
-            m.body_mass[self._mass_slots[k]] = p.mass_kg
-        self._set_const()
+        self._update_airframe_inertial()
         self._g_ground = gid("ground")
         self._g_feet = np.array([gid(f"foot{k}") for k in range(4)])
         self._eq_grasp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "grasp")
@@ -402,13 +404,12 @@ class Plant:
         for name, v in (("mass_scale", mass_scale), ("inertia_scale", inertia_scale), ("thrust_scale", thrust_scale)):
             if v is not None and not (math.isfinite(v) and 0.2 <= v <= 5.0):
                 raise ValueError(f"set_model_error: {name} must be within 0.2..5, got {v!r}")
-        m, b = self.model, self._b_vehicle
         if mass_scale is not None:
-            m.body_mass[b] = self.vehicle.body.mass_kg * mass_scale
+            self._airframe_mass_kg = self.vehicle.body.mass_kg * mass_scale
         if inertia_scale is not None:
-            m.body_inertia[b] = np.array(self.vehicle.body.inertia_kg_m2) * inertia_scale
+            self._airframe_inertia = np.array(self.vehicle.body.inertia_kg_m2, dtype=float) * inertia_scale
         if mass_scale is not None or inertia_scale is not None:
-            self._set_const()
+            self._update_airframe_inertial()
         if thrust_scale is not None:
             self._thrust_scale = float(thrust_scale)
             self._inv_tmax_scaled = 1.0 / (self._tmax * self._thrust_scale)
@@ -416,15 +417,38 @@ class Plant:
             self._write_motor_ctrl()
 
     def set_point_mass(self, slot: int, mass_kg: float, position_frd_m: ArrayLike) -> None:
-        """Put ``mass_kg`` at ``position_frd_m`` on the frame (slot 0.. configured masses + spares)."""
-        if not 0 <= slot < len(self._mass_slots):
-            raise ValueError(f"set_point_mass: slot must be 0..{len(self._mass_slots) - 1}, got {slot}")
+        """Put ``mass_kg`` at ``position_frd_m`` on the frame (slot 0.. configured masses + spares;
+        mass 0 empties a slot)."""
+        n = len(self._point_masses)
+        if not 0 <= slot < n:
+            raise ValueError(f"set_point_mass: slot must be 0..{n - 1}, got {slot}")
         p = np.asarray(position_frd_m, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)) or not (math.isfinite(mass_kg) and mass_kg >= 0):
             raise ValueError("set_point_mass: need mass_kg >= 0 and 3 finite coordinates")
-        b = self._mass_slots[slot]
-        self.model.body_mass[b] = mass_kg
-        self.model.body_pos[b] = p * _FLU
+        self._point_masses[slot] = (float(mass_kg), p)
+        self._update_airframe_inertial()
+
+    def _update_airframe_inertial(self) -> None:
+        """Airframe (principal inertia at the origin) + point masses -> the vehicle body's mass,
+        CoM, principal inertia and its axes (parallel-axis theorem), then the model constants."""
+        m0 = self._airframe_mass_kg
+        total = m0 + sum(mk for mk, _ in self._point_masses)
+        com_frd = sum((mk * r for mk, r in self._point_masses), np.zeros(3)) / total
+        inertia = np.diag(self._airframe_inertia) + m0 * (com_frd @ com_frd * np.eye(3) - np.outer(com_frd, com_frd))
+        for mk, r in self._point_masses:
+            d = r - com_frd
+            inertia += mk * (d @ d * np.eye(3) - np.outer(d, d))
+        inertia_flu = np.diag(_FLU) @ inertia @ np.diag(_FLU)
+        principal, axes = np.linalg.eigh(inertia_flu)
+        if np.linalg.det(axes) < 0.0:
+            axes[:, 0] = -axes[:, 0]
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, axes.ravel())
+        m, b = self.model, self._b_vehicle
+        m.body_mass[b] = total
+        m.body_ipos[b] = com_frd * _FLU
+        m.body_inertia[b] = principal
+        m.body_iquat[b] = quat
         self._set_const()
 
     def _set_const(self) -> None:

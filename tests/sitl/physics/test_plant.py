@@ -534,3 +534,25 @@ def test_esc_signal_contract_with_px4_output_mapping(vehicle):
     assert float(thrust_fraction(np.array([idle * 0.5]), a, idle, True)[0]) == 0.0
     # hover: PX4 thrust = m·g/(4·Tmax) = 0.4525, signal above idle v = 0.5969
     assert hover_command(vehicle) == pytest.approx(idle + (1 - idle) * 0.5969, abs=2e-4)
+
+
+def test_point_masses_folded_into_the_airframe_match_mujoco_bodies(vehicle):
+    """The plant folds point masses into the airframe inertial; MuJoCo's own composite of the same
+    masses as separate bodies (build_mjcf extra_masses) must give the same mass matrix."""
+    from sitl.physics.mjcf import compile_model
+
+    masses = (mass_at_rotor(vehicle, 1, 0.13), PointMass(mass_kg=0.3, position_frd_m=(0.05, 0.02, 0.04)))
+    p = Plant(vehicle, disturbances=Disturbances(point_masses=masses))
+    p.reset(position_ned_m=(0.0, 0.0, -5.0), yaw_rad=0.7, joint_rad=(0.4, 0.9, -1.2))
+    ref = compile_model(vehicle, extra_masses=masses)
+    rd = mujoco.MjData(ref)
+    rd.qpos[:] = p.data.qpos
+    mujoco.mj_forward(ref, rd)
+    m_plant = np.zeros((p.model.nv, p.model.nv))
+    m_ref = np.zeros((ref.nv, ref.nv))
+    mujoco.mj_fullM(p.model, p.data, m_plant)
+    mujoco.mj_fullM(ref, rd, m_ref)
+    # (the reference's mass bodies carry a 1e-7 kg·m² token inertia each: 2e-7 on the diagonal)
+    np.testing.assert_allclose(m_plant, m_ref, atol=3e-7)
+    np.testing.assert_allclose(m_plant[:3, :], m_ref[:3, :], atol=1e-12)
+    np.testing.assert_allclose(p.data.qfrc_bias, rd.qfrc_bias, atol=1e-9)
