@@ -156,7 +156,8 @@ _TRIGGERS: dict[str, Trigger] = {
     "takeoff_reached": lambda m, i: i.takeoff_reached,
     "takeoff_timeout": lambda m, i: m.elapsed(i) >= m.config.takeoff_timeout_s and "take-off altitude not reached",
     "mission_finished": lambda m, i: i.mission_finished,
-    "landed_still_armed": lambda m, i: i.armed and m.landed_for(i) >= m.config.disarm_after_landed_s,
+    # measured from when both began (landed, and in this state): a denied disarm waits again
+    "landed_still_armed": lambda m, i: i.armed and min(m.landed_for(i), m.elapsed(i)) >= m.config.disarm_after_landed_s,
     "land_retry": lambda m, i: m.command_failure and m.elapsed_since_result(i) >= 1.0 or False,
     "hold_done": lambda m, i: m.elapsed(i) >= m.config.stop_hold_s,
     "failsafe_land": lambda m, i: m.elapsed(i) >= m.config.failsafe_land_after_s,
@@ -195,7 +196,7 @@ TRANSITIONS: dict[State, tuple[tuple[str, State], ...]] = {
     State.LANDING: (("disarmed", State.DONE), ("landed_still_armed", State.DISARMING), ("land_retry", State.LANDING)),
     State.DISARMING: (("disarmed", State.DONE), ("command_failed", State.LANDING)),
     State.PILOT: (("disarmed", State.DONE), ("stop", State.DONE), ("resume", State.REENTER_STREAM)),
-    State.REENTER_STREAM: (("disarmed", State.FAILED), ("link_lost", State.PILOT), ("stop", State.PILOT),
+    State.REENTER_STREAM: (("disarmed", State.FAILED), ("link_lost", State.PILOT), ("stop", State.DONE),
                            ("prestream_done", State.REENTER)),
     State.DONE: (),
     State.FAILED: (),

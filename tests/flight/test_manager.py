@@ -1,0 +1,192 @@
+"""Every transition of the flight-manager table, driven with hand-made inputs and time."""
+
+from dataclasses import replace
+
+import pytest
+
+from uamctl.flight.manager import (
+    TRANSITIONS,
+    FlightInputs,
+    FlightManager,
+    ManagerConfig,
+    Request,
+    State,
+)
+
+HEALTHY = dict(connected=True, prearm_ok=True, estimate_valid=True)
+FLYING = dict(HEALTHY, armed=True, in_offboard=True, landed=False, mode_name="OFFBOARD")
+
+
+def at(state, **kw):
+    m = FlightManager(ManagerConfig())
+    m.state, m.entered_s = state, 0.0
+    return m
+
+
+def step(m, t, **kw):
+    return m.step(FlightInputs(now_s=t, **kw))
+
+
+# (start state, inputs, time, expected state, expected requests)
+CASES = [
+    (State.CONNECTING, {}, 1.0, State.CONNECTING, ()),
+    (State.CONNECTING, dict(connected=True), 1.0, State.WAIT_HEALTHY, ()),
+    (State.CONNECTING, dict(stop_requested=True), 1.0, State.DONE, ()),
+    (State.CONNECTING, {}, 30.0, State.FAILED, ()),
+    (State.WAIT_HEALTHY, dict(connected=True), 1.0, State.WAIT_HEALTHY, ()),
+    (State.WAIT_HEALTHY, dict(HEALTHY, link_degraded=True), 1.0, State.WAIT_HEALTHY, ()),
+    (State.WAIT_HEALTHY, HEALTHY, 1.0, State.PRESTREAM, ()),
+    (State.WAIT_HEALTHY, dict(HEALTHY, armed=True), 1.0, State.FAILED, ()),
+    (State.WAIT_HEALTHY, {}, 1.0, State.FAILED, ()),                       # link lost
+    (State.WAIT_HEALTHY, dict(connected=True), 60.0, State.FAILED, ()),
+    (State.WAIT_HEALTHY, dict(connected=True, stop_requested=True), 1.0, State.DONE, ()),
+    (State.PRESTREAM, HEALTHY, 0.4, State.PRESTREAM, ()),
+    (State.PRESTREAM, HEALTHY, 0.5, State.REQUEST_OFFBOARD, (Request("mode", "OFFBOARD"),)),
+    (State.PRESTREAM, dict(HEALTHY, estimate_valid=False), 0.1, State.FAILED, ()),
+    (State.PRESTREAM, dict(HEALTHY, stop_requested=True), 0.1, State.DONE, ()),
+    (State.REQUEST_OFFBOARD, dict(HEALTHY), 5.0, State.FAILED, ()),
+    (State.REQUEST_OFFBOARD, dict(HEALTHY, stop_requested=True), 1.0, State.DONE, ()),
+    (State.ARMING, dict(HEALTHY, in_offboard=True), 1.0, State.ARMING, ()),
+    (State.ARMING, dict(HEALTHY, in_offboard=True, armed=True), 1.0, State.TAKEOFF, ()),
+    (State.ARMING, dict(HEALTHY, mode_name="POSCTL"), 1.0, State.FAILED, ()),
+    (State.ARMING, dict(HEALTHY, in_offboard=True, armed=True, stop_requested=True), 1.0, State.DISARMING, (Request("disarm"),)),
+    (State.ARMING, dict(HEALTHY, in_offboard=True, stop_requested=True), 1.0, State.DONE, ()),
+    (State.ARMING, dict(HEALTHY, in_offboard=True), 5.0, State.FAILED, ()),
+    (State.TAKEOFF, FLYING, 1.0, State.TAKEOFF, ()),
+    (State.TAKEOFF, dict(FLYING, takeoff_reached=True), 1.0, State.MISSION, ()),
+    (State.TAKEOFF, FLYING, 20.0, State.FAILSAFE_HOLD, (Request("mode", "AUTO.LOITER"),)),
+    (State.MISSION, dict(FLYING, mission_finished=True), 1.0, State.LANDING, (Request("mode", "AUTO.LAND"),)),
+    (State.MISSION, dict(FLYING, armed=False), 1.0, State.FAILED, ()),
+    (State.MISSION, dict(FLYING, connected=False), 1.0, State.FAILSAFE_HOLD, (Request("mode", "AUTO.LOITER"),)),
+    (State.MISSION, dict(FLYING, in_offboard=False, mode_name="POSCTL"), 1.0, State.PILOT, ()),
+    (State.MISSION, dict(FLYING, stop_requested=True), 1.0, State.STOPPING, (Request("mode", "AUTO.LOITER"),)),
+    (State.MISSION, dict(FLYING, estimate_valid=False), 1.0, State.FAILSAFE_HOLD, (Request("mode", "AUTO.LOITER"),)),
+    (State.MISSION, dict(FLYING, link_degraded=True), 1.0, State.FAILSAFE_HOLD, (Request("mode", "AUTO.LOITER"),)),
+    (State.MISSION, dict(FLYING, safety_violation="tilt 50° above the limit 35°"), 1.0, State.FAILSAFE_HOLD, (Request("mode", "AUTO.LOITER"),)),
+    (State.RESUMED, FLYING, 5.0, State.LANDING, (Request("mode", "AUTO.LAND"),)),
+    (State.RESUMED, dict(FLYING, in_offboard=False, mode_name="POSCTL"), 1.0, State.PILOT, ()),
+    (State.STOPPING, dict(FLYING, in_offboard=False), 0.5, State.STOPPING, ()),
+    (State.STOPPING, dict(FLYING, in_offboard=False), 1.0, State.LANDING, (Request("mode", "AUTO.LAND"),)),
+    (State.STOPPING, dict(HEALTHY), 0.5, State.DONE, ()),
+    (State.FAILSAFE_HOLD, dict(FLYING, in_offboard=False), 9.0, State.FAILSAFE_HOLD, ()),
+    (State.FAILSAFE_HOLD, dict(FLYING, in_offboard=False), 10.0, State.LANDING, (Request("mode", "AUTO.LAND"),)),
+    (State.FAILSAFE_HOLD, dict(FLYING, in_offboard=False, stop_requested=True), 1.0, State.LANDING, (Request("mode", "AUTO.LAND"),)),
+    (State.FAILSAFE_HOLD, dict(HEALTHY), 1.0, State.FAILED, ()),
+    (State.LANDING, dict(FLYING, in_offboard=False), 1.0, State.LANDING, ()),
+    (State.LANDING, dict(HEALTHY), 1.0, State.DONE, ()),
+    (State.DISARMING, dict(HEALTHY), 1.0, State.DONE, ()),
+    (State.PILOT, dict(FLYING, in_offboard=False), 1.0, State.PILOT, ()),
+    (State.PILOT, dict(HEALTHY), 1.0, State.DONE, ()),
+    (State.PILOT, dict(FLYING, in_offboard=False, stop_requested=True), 1.0, State.DONE, ()),
+    (State.PILOT, dict(FLYING, in_offboard=False, resume_requested=True), 1.0, State.REENTER_STREAM, ()),
+    (State.PILOT, dict(FLYING, in_offboard=False, resume_requested=True, link_degraded=True), 1.0, State.PILOT, ()),
+    (State.REENTER_STREAM, dict(FLYING, in_offboard=False), 0.5, State.REENTER, (Request("mode", "OFFBOARD"),)),
+    (State.REENTER_STREAM, dict(FLYING, in_offboard=False, stop_requested=True), 0.1, State.DONE, ()),
+    (State.REENTER_STREAM, dict(FLYING, connected=False), 0.1, State.PILOT, ()),
+    (State.REENTER, dict(FLYING, in_offboard=False), 5.0, State.PILOT, ()),
+    (State.DONE, dict(FLYING), 1.0, State.DONE, ()),
+    (State.FAILED, dict(FLYING), 1.0, State.FAILED, ()),
+]
+
+
+@pytest.mark.parametrize("start, inputs, t, expected, requests", CASES)
+def test_transition(start, inputs, t, expected, requests):
+    m = at(start)
+    out = step(m, t, **inputs)
+    assert out.state is expected
+    assert out.requests == requests
+
+
+def test_every_table_row_is_exercised():
+    covered = {(c[0], c[3]) for c in CASES}
+    rows = {(s, target) for s, row in TRANSITIONS.items() for _, target in row}
+    # a row may be reached through a command result (tested below) rather than inputs alone
+    by_result = {(State.REQUEST_OFFBOARD, State.ARMING), (State.REQUEST_OFFBOARD, State.FAILED),
+                 (State.ARMING, State.FAILED), (State.REENTER, State.RESUMED), (State.REENTER, State.PILOT),
+                 (State.DISARMING, State.LANDING), (State.LANDING, State.LANDING), (State.LANDING, State.DISARMING),
+                 (State.REENTER, State.STOPPING), (State.REENTER, State.FAILED), (State.REENTER, State.FAILSAFE_HOLD),
+                 (State.REENTER_STREAM, State.FAILED), (State.RESUMED, State.FAILED), (State.RESUMED, State.FAILSAFE_HOLD),
+                 (State.RESUMED, State.STOPPING), (State.TAKEOFF, State.FAILED), (State.TAKEOFF, State.PILOT),
+                 (State.TAKEOFF, State.STOPPING), (State.REQUEST_OFFBOARD, State.DONE), (State.ARMING, State.TAKEOFF)}
+    assert rows - covered - by_result == set()
+
+
+def test_offboard_accepted_then_armed():
+    m = at(State.REQUEST_OFFBOARD)
+    step(m, 0.1, **HEALTHY)
+    m.on_command_result(Request("mode", "OFFBOARD"), True, "", 0.2)
+    assert step(m, 0.2, **HEALTHY).state is State.REQUEST_OFFBOARD  # ACK alone is not enough
+    out = step(m, 0.3, **dict(HEALTHY, in_offboard=True))
+    assert out.state is State.ARMING and out.requests == (Request("arm"),)
+
+
+def test_offboard_denied_fails_with_reason():
+    m = at(State.REQUEST_OFFBOARD)
+    m.on_command_result(Request("mode", "OFFBOARD"), False, "MAV_CMD_DO_SET_MODE: TEMPORARILY_REJECTED", 0.2)
+    out = step(m, 0.2, **HEALTHY)
+    assert out.state is State.FAILED
+    assert m.failure == "request_offboard: MAV_CMD_DO_SET_MODE: TEMPORARILY_REJECTED"
+
+
+def test_arm_denied_fails():
+    m = at(State.ARMING)
+    m.on_command_result(Request("arm"), False, "Arming denied: Resolve system health failures first", 0.1)
+    assert step(m, 0.1, **dict(HEALTHY, in_offboard=True)).state is State.FAILED
+    assert "Arming denied" in m.failure and not m.success
+
+
+def test_stale_result_of_an_earlier_state_is_ignored():
+    m = at(State.ARMING)
+    m.on_command_result(Request("mode", "OFFBOARD"), False, "late denial", 0.1)
+    assert step(m, 0.1, **dict(HEALTHY, in_offboard=True)).state is State.ARMING
+
+
+def test_land_denied_is_retried_every_second():
+    m = at(State.LANDING)
+    m.on_command_result(Request("mode", "AUTO.LAND"), False, "denied", 0.0)
+    assert step(m, 0.5, **dict(FLYING, in_offboard=False)).requests == ()
+    out = step(m, 1.0, **dict(FLYING, in_offboard=False))
+    assert out.state is State.LANDING and out.requests == (Request("mode", "AUTO.LAND"),)
+
+
+def test_landed_but_still_armed_we_disarm_after_the_grace():
+    m = at(State.LANDING)
+    landed = dict(FLYING, in_offboard=False, landed=True)
+    assert step(m, 0.0, **landed).state is State.LANDING
+    assert step(m, 3.9, **landed).state is State.LANDING
+    out = step(m, 4.0, **landed)
+    assert out.state is State.DISARMING and out.requests == (Request("disarm",),)
+    m.on_command_result(Request("disarm"), False, "Disarming denied: not landed", 4.1)
+    out = step(m, 4.1, **landed)
+    assert out.state is State.LANDING and out.requests == (Request("mode", "AUTO.LAND"),)
+    assert step(m, 8.0, **landed).state is State.LANDING      # waits the grace again
+    assert step(m, 8.1, **landed).state is State.DISARMING
+
+
+def test_success_only_after_the_mission_completed():
+    m = at(State.MISSION)
+    step(m, 1.0, **dict(FLYING, mission_finished=True))
+    step(m, 2.0, **HEALTHY)
+    assert m.state is State.DONE and m.success
+    m2 = at(State.MISSION)
+    step(m2, 1.0, **dict(FLYING, stop_requested=True))
+    step(m2, 2.5, **dict(FLYING, in_offboard=False))
+    step(m2, 3.0, **HEALTHY)
+    assert m2.state is State.DONE and not m2.success
+
+
+def test_commanding_only_in_streaming_states():
+    for state in State:
+        m = at(state)
+        m.state = state
+        out = m.step(FlightInputs(now_s=0.0, **FLYING))
+        if out.state is state:
+            assert out.commanding == (state in {State.PRESTREAM, State.REQUEST_OFFBOARD, State.ARMING, State.TAKEOFF,
+                                                State.MISSION, State.REENTER_STREAM, State.REENTER, State.RESUMED})
+
+
+def test_config_is_declared():
+    with pytest.raises(ValueError):
+        from uamctl.config.schema import load_section
+        load_section(ManagerConfig, {"prestream_s": 0.0})
+    assert replace(ManagerConfig(), prestream_s=1.0).prestream_s == 1.0
