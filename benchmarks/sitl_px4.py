@@ -4,8 +4,11 @@ Prints one JSON object per line: {"case", "metric", "value", "unit"}.
 
 Cases (synthetic sensor input, the vehicle airborne, armed):
 - ``px4_update_rates``: OFFBOARD body rates — rate controller, allocator, commander, land detector;
-- ``px4_update_position``: AUTO_TAKEOFF in flight — plus flight task, position control and hover-thrust estimator
-  on every call (a new estimate per call, the worst case), attitude control;
+- ``px4_update_position``: Hold at the hold point — plus flight task, position control and
+  hover-thrust estimator on every call (a new estimate per call; the SITL's estimator publishes
+  at 100 Hz, so this is the worst case), attitude control;
+- ``px4_update_position_saturated``: AUTO_TAKEOFF with the vehicle held on the spot: every
+  allocator desaturation pass runs;
 - ``rate_law_floats`` vs ``rate_law_numpy_baseline``: the same rate-control law written with
   numpy 3-vectors, measured in this run, and the ratio (why the inner loops use plain floats);
 - ``share_of_budget``: the position-mode update against the per-update budget of a 50× real-time
@@ -78,9 +81,16 @@ def _run(mode: str, n: int) -> np.ndarray:
     stack.handle_command(VehicleCommand(400, 1.0), t)
     for _ in range(int(6.0 / DT)):                       # through spool-up and the takeoff ramp
         tick(0.0)
-    out = [tick(0.0) for _ in range(n)]
+    if mode == "position_saturated":
+        out = [tick(0.0) for _ in range(n)]
+        st = stack.status()
+        assert st.nav_state == 17 and st.armed and stack.takeoff_state == 4, st
+        return np.array(out)
+    for _ in range(250):                                 # the estimate "arrives" at the target: Hold
+        tick(-2.5)
+    out = [tick(-2.5) for _ in range(n)]
     st = stack.status()
-    assert st.nav_state == 17 and st.armed and stack.takeoff_state == 4, st
+    assert st.nav_state == 4 and st.armed, st
     return np.array(out)
 
 
@@ -118,7 +128,7 @@ def main() -> int:
     ap.add_argument("--calls", type=int, default=20000, help="update() calls measured per case")
     args = ap.parse_args()
     results = {}
-    for mode in ("rates", "position"):
+    for mode in ("rates", "position", "position_saturated"):
         us = _run(mode, args.calls)
         case = f"px4_update_{mode}"
         results[mode] = float(np.median(us))

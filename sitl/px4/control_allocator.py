@@ -119,6 +119,9 @@ class AllocatorStatus:
     saturation_negative: tuple[bool, bool, bool]
 
 
+_ACHIEVED = AllocatorStatus((0.0, 0.0, 0.0), 0.0, True, _NO_SAT, _NO_SAT)
+
+
 class ControlAllocator:
     """Sequential desaturation allocator for n ≤ 4 rotors (motor commands 0..1, before THR_MDL_FAC)."""
 
@@ -180,14 +183,23 @@ class ControlAllocator:
         roll, pitch, yaw, tz = self._mix_cols
         t0, t1, t2 = torque
         sp = [r * t0 + p * t1 + z * thrust_z for r, p, z in zip(roll, pitch, tz, strict=True)]
-        sp = self._desaturate(sp, tz, increase_only=True)
-        sp = self._desaturate(sp, roll)
-        sp = self._desaturate(sp, pitch)
+        desaturated = False
+        # every desaturation gain is 0 while no actuator is outside [0, 1]: skip them
+        if min(sp) < 0.0 or max(sp) > 1.0:
+            desaturated = True
+            sp = self._desaturate(sp, tz, increase_only=True)
+            sp = self._desaturate(sp, roll)
+            sp = self._desaturate(sp, pitch)
         sp = [s + y * t2 for s, y in zip(sp, yaw, strict=True)]
-        sp = self._desaturate(sp, yaw, hi=1.0 + _MINIMUM_YAW_MARGIN)
-        sp = self._desaturate(sp, tz, increase_only=True)
-        sp = [0.0 if not v > 0.0 else 1.0 if v > 1.0 else v for v in sp]
-        self._update_status(torque, thrust_z, sp)
+        if min(sp) < 0.0 or max(sp) > 1.0:
+            desaturated = True
+            sp = self._desaturate(sp, yaw, hi=1.0 + _MINIMUM_YAW_MARGIN)
+            sp = self._desaturate(sp, tz, increase_only=True)
+            sp = [0.0 if not v > 0.0 else 1.0 if v > 1.0 else v for v in sp]
+        if desaturated or not (math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2) and math.isfinite(thrust_z)):
+            self._update_status(torque, thrust_z, sp)
+        else:
+            self.last_status = _ACHIEVED
         return sp
 
     def _update_status(self, torque: V3, thrust_z: float, u: list[float]) -> None:

@@ -129,6 +129,8 @@ class Px4Stack:
         self._motor: list[float] = [0.0, 0.0, 0.0, 0.0]
         self._pos_active = False
         self._pos_dt: float | None = None
+        self._next_land_s = 0.0
+        self._att_in: tuple[Q, Q, float] | None = None
         self._was_armed = False
         self._hold_handover: V3 | None = None
         self._messages: list[tuple[Severity, str]] = []
@@ -216,7 +218,10 @@ class Px4Stack:
             self._take_estimate(estimate)  # type: ignore[arg-type]
         cmd = self.commander
         # land detector (thrust and setpoints of the previous cycle, as uORB would give them)
-        self._update_land_detector(now_s, cmd.armed)
+        if now_s + 1e-9 >= self._next_land_s or cmd.armed != self._was_armed:
+            # land_detector runs at 50 Hz (LAND_DETECTOR_UPDATE_INTERVAL)
+            self._next_land_s = now_s + 0.02
+            self._update_land_detector(now_s, cmd.armed)
         cmd.set_vehicle_inputs(now_s, self._est, battery, self._land.landed, self._land.maybe_landed)
         cmd.update(now_s)
         armed = cmd.armed and not cmd.termination
@@ -241,7 +246,11 @@ class Px4Stack:
             self._takeoff.update_state(True, self._land.landed, False, True, now_s)
             self._non_position_setpoints(dt)
         if cm.attitude:
-            self._rates_sp = attitude_control(self._att_gains, self._q, self._q_sp, self._yawspeed_sp)
+            # mc_att_control runs on each new attitude estimate (or a new attitude setpoint)
+            att_in = (self._q, self._q_sp, self._yawspeed_sp)
+            if att_in != self._att_in:
+                self._att_in = att_in
+                self._rates_sp = attitude_control(self._att_gains, self._q, self._q_sp, self._yawspeed_sp)
         elif cm.offboard and self._offboard_rates is not None:
             r = self._offboard_rates
             self._rates_sp = _t3(r.rates_frd_rad_s)
@@ -249,26 +258,29 @@ class Px4Stack:
         return self._rate_loop(now_s, dt)
 
     def _sense(self, imu: ImuSample, dt: float) -> None:
-        g = imu.gyro_frd_rad_s.tolist()
-        f = self._gyro_lpf
-        rate = (f[0].apply(g[0]), f[1].apply(g[1]), f[2].apply(g[2]))
-        if not (math.isfinite(rate[0]) and math.isfinite(rate[1]) and math.isfinite(rate[2])):
-            for i in range(3):
-                f[i].reset(0.0)
-            rate = self._rate
+        g0, g1, g2 = imu.gyro_frd_rad_s.tolist()
+        f0, f1, f2 = self._gyro_lpf
+        r0, r1, r2 = f0.apply(g0), f1.apply(g1), f2.apply(g2)
+        isf = math.isfinite
+        if not (isf(r0) and isf(r1) and isf(r2)):
+            for f in self._gyro_lpf:
+                f.reset(0.0)
+            self._gyro_prev = None
+            return   # keep the last good rate
         prev = self._gyro_prev
-        if prev is None:
-            acc = (0.0, 0.0, 0.0)
-        else:
-            d = self._dgyro_lpf
-            acc = tuple(d[i].apply((g[i] - prev[i]) / dt) for i in range(3))
-            if not all(math.isfinite(a) for a in acc):
-                for i in range(3):
-                    d[i].reset(0.0)
-                acc = (0.0, 0.0, 0.0)
-        self._gyro_prev = (g[0], g[1], g[2]) if all(math.isfinite(v) for v in g) else prev
-        self._rate = rate
-        self._ang_acc = acc  # type: ignore[assignment]
+        if prev is not None:
+            d0, d1, d2 = self._dgyro_lpf
+            a0 = d0.apply((g0 - prev[0]) / dt)
+            a1 = d1.apply((g1 - prev[1]) / dt)
+            a2 = d2.apply((g2 - prev[2]) / dt)
+            if isf(a0) and isf(a1) and isf(a2):
+                self._ang_acc = (a0, a1, a2)
+            else:
+                for f in self._dgyro_lpf:
+                    f.reset(0.0)
+                self._ang_acc = (0.0, 0.0, 0.0)
+        self._gyro_prev = (g0, g1, g2)
+        self._rate = (r0, r1, r2)
 
     def _take_estimate(self, est: EstimatorOutput) -> None:
         self._est = est

@@ -37,8 +37,8 @@ def _rot(q):
 class QuadSim:
     vehicle: Vehicle
     stack: Px4Stack
-    physics_dt_s: float = 0.001
-    control_every: int = 4
+    physics_dt_s: float = 0.002
+    control_every: int = 2
     t: float = 0.0
     pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
     vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -58,7 +58,10 @@ class QuadSim:
         self.rp = np.array(r.positions_frd_m())
         self.spin = np.array(r.spin_directions(), dtype=float)
         self.acc_ned = np.zeros(3)
-        self.omega_dot = np.zeros(3)
+        # torque per newton of each rotor's thrust: r × (0, 0, −1) plus the drag torque ±kQ/kT
+        m = np.array([np.cross(p, [0.0, 0.0, -1.0]) for p in self.rp]).T
+        m[2, :] += self.spin * r.drag_torque_ratio_m
+        self.torque_map = m
 
     def estimate(self) -> EstimatorOutput:
         return EstimatorOutput(self.t, self.t, self.pos.copy(), self.vel.copy(), self.acc_ned.copy(), self.q.copy(),
@@ -79,10 +82,7 @@ class QuadSim:
         a = r.thrust_curve_quadratic
         thrust = r.max_thrust_n * ((1 - a) * self.u + a * self.u * self.u)
         f_body = np.array([0.0, 0.0, -thrust.sum()])
-        tau = np.zeros(3)
-        for i in range(4):
-            tau += np.cross(self.rp[i], [0.0, 0.0, -thrust[i]])
-        tau[2] += float(np.sum(self.spin * r.drag_torque_ratio_m * thrust))
+        tau = self.torque_map @ thrust
         R = _rot(self.q)
         f_ned = R @ f_body + np.array([0.0, 0.0, self.m * GRAVITY_M_S2]) - self.vehicle.body.drag_linear_n_per_m_s * self.vel
         acc = f_ned / self.m

@@ -96,7 +96,7 @@ def test_takeoff_altitude_param_shows(make_sim) -> None:
 
 def _offboard_rates(sim, thrust_of_t, rates=(0.0, 0.0, 0.0)) -> None:
     def feed(s) -> None:
-        if s.steps % 48 == 0:   # ~20 Hz on the 4 ms control grid
+        if s.steps % 24 == 0:   # ~20 Hz (48 ms) on the 4 ms control grid
             thrust = thrust_of_t(s.t)
             s.stack.on_offboard_setpoint(OffboardControlMode(s.t, body_rate=True),
                                          RatesSetpoint(s.t, np.array(rates(s.t) if callable(rates) else rates),
@@ -188,7 +188,7 @@ def test_offboard_position_and_loss_hold(make_sim) -> None:
     streaming = {"on": True}
 
     def feed(s) -> None:
-        if streaming["on"] and s.steps % 48 == 0:
+        if streaming["on"] and s.steps % 24 == 0:
             s.stack.on_offboard_setpoint(
                 OffboardControlMode(s.t, position=True),
                 TrajectorySetpoint(s.t, target, np.full(3, np.nan), np.full(3, np.nan), 0.5, math.nan), s.t)
