@@ -34,7 +34,8 @@ What is in the model (names are part of the interface; ``Plant`` and tests look 
   about its parent's y axis (FRD, FLU axis (0, −1, 0)). Zero pose: every link straight down
   (FRD +z); positive pitch swings forward. Link inertia: solid cylinder of ``mass_kg`` and
   ``radius_m`` over ``length_m`` with its CoM at ``com_m`` (``uamctl.model.kinematics`` uses the
-  same). Then ``wrist`` (fixed to the last link) with the fixed jaw ``jaw_fixed`` and the moving
+  same). Then ``wrist`` (fixed to the last link, carrying the fixed jaw geom ``jaw_fixed`` and its
+  mass) and the moving
   jaw ``jaw`` on the slide joint ``gripper`` whose coordinate is the finger gap in metres
   (0 = closed, ``max_opening_m`` = open; FLU +y). Servo 4's output shaft angle (0 at Dynamixel
   tick 2048, positive = increasing tick) drives the gap through a linear mechanism:
@@ -252,7 +253,6 @@ def build_mjcf(
 
     g = arm.gripper
     wrist = _sub(parent, "body", name="wrist", pos=(0.0, 0.0, -arm.links[-1].length_m))
-    _sub(wrist, "inertial", pos="0 0 0", mass="1e-6", diaginertia="1e-9 1e-9 1e-9")
     _sub(wrist, "geom", name="palm", type="box", size=(0.015, 0.5 * g.max_opening_m + FINGER_THICKNESS_M, 0.006),
          pos=(0.0, 0.0, -0.006), rgba="0.3 0.3 0.3 1")
     _sub(wrist, "site", name="tcp", pos=(0.0, 0.0, -g.length_m), size="0.006")
@@ -270,9 +270,9 @@ def build_mjcf(
     m_fix = max(g.finger_mass_kg - m_move, 1e-4)
     y_move_open = y_fixed + g.max_opening_m + jaw_half[1]
     y_fix_com = -m_move * y_move_open / m_fix   # arm-axis frame
-    fixed = _sub(wrist, "body", name="jaw_fixed", pos=(0.0, y_fixed, 0.0))
-    _sub(fixed, "inertial", pos=(0.0, y_fix_com - y_fixed, -0.5 * g.length_m), mass=m_fix, diaginertia=(1e-6, 1e-6, 1e-6))
-    _sub(fixed, "geom", name="jaw_fixed", type="box", size=jaw_half, pos=(0.0, -jaw_half[1], jaw_z),
+    # the fixed side is part of the wrist body (one body fewer to compute every step)
+    _sub(wrist, "inertial", pos=(0.0, y_fix_com, -0.5 * g.length_m), mass=m_fix, diaginertia=(1e-6, 1e-6, 1e-6))
+    _sub(wrist, "geom", name="jaw_fixed", type="box", size=jaw_half, pos=(0.0, y_fixed - jaw_half[1], jaw_z),
          friction="1.5 0.01 0.001", rgba="0.9 0.5 0.1 1")
     jaw = _sub(wrist, "body", name="jaw", pos=(0.0, y_fixed, 0.0))
     dgap = grip.gap_per_rad_m
