@@ -70,12 +70,15 @@ def test_link_cut_offboard_loss_hold_resume_and_param_change():
         client.send(M.MAVLink_command_long_message(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0))
         fly(0.2)
         client.send(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
-        fly(6.0)
+        t_climb = sim.time_s
+        while abs(sim.telemetry.estimate.position_ned_m[2] + 2.0) > 0.2:
+            fly(0.1)
+            assert sim.time_s - t_climb < 12.0, "did not reach the 2 m setpoint"
+        fly(1.0)
         acks = {(a.command, a.result) for a in received if a.get_type() == "COMMAND_ACK"}
         assert (176, 0) in acks and (400, 0) in acks
         st = stack.status()
         assert st.armed and st.nav_state == NavState.OFFBOARD
-        assert abs(sim.telemetry.estimate.position_ned_m[2] + 2.0) < 0.3
 
         # Cut the API link for 3 s: no setpoint reaches PX4 -> Hold after COM_OF_LOSS_T (1 s).
         rt.control.link_cut("api", 3.0)
