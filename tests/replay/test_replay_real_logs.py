@@ -127,8 +127,3 @@ def test_cli_replay_writes_plots_and_json(px4_ulog, tmp_path, capsys) -> None:
     pngs = sorted(p.name for p in out.iterdir())
     assert pngs == ["attitude.png", "attitude_laws.png", "position.png", "position_laws.png", "tracking_error.png"]
     assert all((out / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
-
-
-def test_cli_sitl_is_reported_not_done(px4_ulog, capsys) -> None:
-    assert main(["replay", str(px4_ulog), "--sitl"]) == 2
-    assert "--sitl is not implemented yet" in capsys.readouterr().err

@@ -121,3 +121,26 @@ def test_json_has_no_nan() -> None:
     r = replay(_flight(px4_like_log(with_setpoints=False)), [LawSpec("position", "p", PLaw)])
     text = json.dumps(r.to_dict(), allow_nan=False)
     assert '"source": "px4-ulog"' in text
+
+
+def test_logged_reference_mission_follows_the_log() -> None:
+    from uamctl.replay.sitl_refly import (
+        LEAD_IN_S,
+        LoggedReferenceMission,
+        ReflyError,
+        logged_reference,
+    )
+
+    f = _flight(px4_like_log(altitude_m=0.0, seconds=6.0))
+    ref, notes = logged_reference(f, max_s=120.0)
+    assert any("raised to 0.5 m" in n for n in notes)      # a ground-level reference is lifted
+    m = LoggedReferenceMission(ref, takeoff_altitude_m=0.5)
+    origin = (10.0, 20.0, 0.0)
+    start = m.reference(0.0, origin)
+    assert start.position_ned_m == pytest.approx((10.0, 20.0, -0.5))
+    mid = m.reference(LEAD_IN_S + 1.0, origin)
+    # the log's setpoint (1, 2, 0) relative to its take-off point (1.1, 2, 0): (-0.1, 0, -0.5 raised)
+    assert mid.position_ned_m == pytest.approx((9.9, 20.0, -0.5))
+    assert mid.yaw_rad == pytest.approx(0.5)
+    with pytest.raises(ReflyError, match="no position reference"):
+        logged_reference(_flight(px4_like_log(with_setpoints=False)), 120.0)

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {key}: {s.info[key]}", file=out)
     if s.kind == "ulog":
         print(f"  parameters: {s.parameters}", file=out)
-    modes, notes = _modes(args.log)
+    modes, notes = _modes(log)
     if modes:
         print("modes flown:", file=out)
         for start, end, name, armed in modes:
@@ -69,11 +69,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _modes(path: str) -> tuple[list[tuple[float, float, str, bool | None]], list[str]]:
-    from uamctl.replay.pipeline import ReplayError, load_flight
+def _modes(log) -> tuple[list[tuple[float, float, str, bool | None]], list[str]]:  # type: ignore[no-untyped-def]
+    from uamctl.logs.ulog_reader import ULogFile
+    from uamctl.replay.extract_tlog import from_tlog
+    from uamctl.replay.extract_ulog import from_ulog
 
-    try:
-        f = load_flight(path)
-    except ReplayError:
-        return [], []
+    f = from_ulog(log) if isinstance(log, ULogFile) else from_tlog(log)
     return [(m.start_s, m.end_s, m.name, m.armed) for m in f.modes], f.notes

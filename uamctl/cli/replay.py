@@ -21,7 +21,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                         "(both kinds), or position:NAME / attitude:NAME; default gftsmc and iohtc; 'none' for no law")
     p.add_argument("--out", metavar="DIR", help="write PNG plots here")
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON")
-    p.add_argument("--sitl", action="store_true", help="re-fly the logged reference in the SITL (not available yet)")
+    p.add_argument("--sitl", action="store_true",
+                   help="also re-fly the logged position reference on the built-in SITL with the first position "
+                        "and attitude law of --law (default gftsmc + iohtc), and compare with the logged flight")
+    p.add_argument("--config", metavar="FILE", help="flight config TOML for --sitl (safety limits, loop rate)")
+    p.add_argument("--params", metavar="FILE", help="QGC .params file the SITL boots with for --sitl")
+    p.add_argument("--sitl-max-s", type=float, default=120.0, metavar="S", help="re-fly at most this much of the reference (default 120 s)")
     p.set_defaults(func=run)
 
 
@@ -35,10 +40,6 @@ def run(args: argparse.Namespace) -> int:
     from uamctl.config.schema import ConfigError
     from uamctl.replay.pipeline import ReplayError, load_flight, replay, resolve_laws, write_json
 
-    if args.sitl:
-        print("uamctl replay: --sitl is not implemented yet: re-flying a logged reference needs the SITL "
-              "runtime's scripted-reference entry point; run without --sitl for the open-loop replay", file=sys.stderr)
-        return 2
     names = args.law if args.law is not None else ["gftsmc", "iohtc"]
     try:
         laws = [] if names == ["none"] else resolve_laws(names)
@@ -100,4 +101,46 @@ def run(args: argparse.Namespace) -> int:
             print(f"uamctl replay: error: cannot write plots to {args.out}: {exc.strerror}", file=sys.stderr)
             return 2
         print(f"wrote {len(files)} plots to {args.out}", file=out)
+    if args.sitl:
+        return _sitl(args, flight, laws, out)
     return 0
+
+
+def _sitl(args: argparse.Namespace, flight, laws, out) -> int:  # type: ignore[no-untyped-def]
+    import json
+
+    from uamctl.config.schema import ConfigError
+    from uamctl.replay.sitl_refly import ReflyError, refly
+
+    pos = next((s.name for s in laws if s.kind == "position"), "gftsmc")
+    att = next((s.name for s in laws if s.kind == "attitude"), "iohtc")
+    try:
+        summary = refly(flight, position_law=pos, attitude_law=att, out_dir=args.out, config_path=args.config,
+                        params_path=args.params, max_s=args.sitl_max_s,
+                        say=lambda m: print(m, file=sys.stderr, flush=True))
+    except (ReflyError, ConfigError) as exc:
+        print(f"uamctl replay: --sitl: {exc}", file=sys.stderr)
+        return 2
+    series = summary.pop("_series", None)
+    print(f"sitl re-fly with {pos} + {att}: {'succeeded' if summary['flight_success'] else 'FAILED: ' + summary['failure']}"
+          f" (log {summary['sitl_log']})", file=out)
+    for n in summary["notes"]:
+        print(f"  note: {n}", file=out)
+    if "rms_sitl_minus_logged_m" in summary:
+        d = summary["rms_sitl_minus_logged_m"]
+        print(f"  SITL − logged position RMS over {summary['compared_samples']} samples: "
+              f"{d[0]:.3f} / {d[1]:.3f} / {d[2]:.3f} m (N / E / D)", file=out)
+    track = summary.get("sitl_tracking") or {}
+    if track.get("norm"):
+        print(f"  SITL tracking of the reference: RMS {track['norm']['rms']:.3f} m, peak {track['norm']['peak_abs']:.3f} m", file=out)
+    if args.out and series is not None:
+        from uamctl.replay.plots import write_refly_plot
+
+        print(f"wrote {write_refly_plot(flight, series, args.out)}", file=out)
+    if args.json:
+        with open(args.json, encoding="utf-8") as fh:
+            d = json.load(fh)
+        d["sitl_refly"] = summary
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(d, fh, indent=2, allow_nan=False, default=lambda x: None)
+    return 0 if summary["flight_success"] else 1

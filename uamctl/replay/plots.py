@@ -112,3 +112,30 @@ def write_plots(result: ReplayResult, out_dir: str | os.PathLike[str]) -> list[s
         fig.suptitle("Tracking error of the logged flight")
         save(fig, "tracking_error.png")
     return written
+
+
+def write_refly_plot(flight, series, out_dir) -> str:  # type: ignore[no-untyped-def]
+    """Logged flight, its reference and the SITL re-fly on the logged time axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t_sitl, p_sitl = series
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 7))
+    for j, (ax, a) in enumerate(zip(axes, ("north x", "east y", "down z"), strict=True)):
+        if flight.position is not None:
+            ax.plot(flight.position.t_s, flight.position.values[:, j], label="logged flight", lw=1.2)
+        if flight.position_setpoint is not None:
+            ax.step(flight.position_setpoint.t_s, flight.position_setpoint.values[:, j], where="post",
+                    label="logged setpoint", lw=1, ls="--")
+        ax.plot(t_sitl, p_sitl[:, j], label="SITL re-fly", lw=1.2)
+        ax.set_ylabel(f"{a} [m]")
+    axes[0].legend(loc="lower right", fontsize=8)
+    axes[-1].set_xlabel("time [s] (log's axis)")
+    fig.suptitle("Logged reference re-flown on the SITL")
+    path = os.path.join(os.fspath(out_dir), "sitl_refly.png")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
