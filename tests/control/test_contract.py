@@ -33,10 +33,10 @@ POS = sorted(POSITION_LAWS)
 ATT = sorted(ATTITUDE_LAWS)
 STATUS_FIELDS = {f.name for f in dataclasses.fields(LawStatus)}
 
-big = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+big = st.floats(allow_nan=False, allow_infinity=False)  # the whole finite range, 1.8e308 included
 vec = st.tuples(big, big, big)
 small = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False)
-dt = st.one_of(st.just(0.0), st.floats(min_value=1e-6, max_value=0.1))
+dt = st.one_of(st.just(0.0), st.floats(min_value=1e-6, max_value=0.1), st.floats(min_value=0.0, allow_infinity=False))
 
 
 def test_registry_names():
@@ -93,7 +93,8 @@ def test_position_finite_and_within_limits(name, p, v, rp, rv, ra, d, h):
         assert all(math.isfinite(x) for x in (ax, ay, az))
         assert math.hypot(ax, ay) <= lim.horizontal_m_s2 * (1 + 1e-12)
         assert -lim.up_m_s2 <= az <= lim.down_m_s2
-    assert all(math.isfinite(x) for x in law.status().sliding_variable + law.status().integral)
+    # the persistent state stays finite (diagnostics like s may overflow to ±inf at 1e308 inputs)
+    assert all(math.isfinite(x) for x in law.status().integral + law.status().adaptive_gain)
 
 
 @pytest.mark.parametrize("name", POS)

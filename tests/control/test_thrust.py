@@ -6,9 +6,12 @@ import math
 import random
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sitl.px4.control_allocator import thrust_model  # the SITL's own port of PX4's FunctionMotors
 from uamctl.control.gftsmc import Gftsmc, GftsmcGains
+from uamctl.control.rate_command import RateCommandConverter
 from uamctl.control.rotation import euler_from_quat, quat_rotate
 from uamctl.control.thrust import (
     G_M_S2,
@@ -19,7 +22,12 @@ from uamctl.control.thrust import (
     acceleration_to_thrust,
     attitude_reference_from_setpoint,
 )
-from uamctl.control.types import PositionReference, TranslationalState
+from uamctl.control.types import (
+    AngularAccelerationCommand,
+    AttitudeState,
+    PositionReference,
+    TranslationalState,
+)
 from uamctl.model.vehicle import load_vehicle
 
 VEHICLE = load_vehicle()
@@ -187,3 +195,39 @@ def test_hte_known_payload_rescale():
     hte.update(0.0, 1.0, 0.5)
     hte.update(0.004, float("nan"), 0.5)
     assert hte.status() == before
+
+
+anyf = st.floats(allow_nan=True, allow_infinity=True)
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(a=st.tuples(finite, finite, finite), yaw=finite, hover=finite, batt=anyf)
+def test_conversion_finite_and_limited_for_any_finite_input(a, yaw, hover, batt):
+    curve = ThrustCurve(ThrustCurveParams(battery_compensation=True))
+    g = ThrustConversionGains()
+    sp = acceleration_to_thrust(a, yaw, hover, curve, g, battery_v=batt)
+    assert all(math.isfinite(x) for x in (*sp.q_wxyz, sp.thrust_norm, sp.thrust_n, sp.tilt_rad))
+    assert g.thrust_min_norm <= sp.thrust_norm <= g.thrust_max_norm
+    assert sp.tilt_rad <= g.tilt_max_rad + 1e-9
+    assert sum(x * x for x in sp.q_wxyz) == pytest.approx(1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(dt=anyf, acc=anyf, thr=anyf, v=st.tuples(anyf, anyf, anyf))
+def test_hte_never_raises_and_stays_in_range(dt, acc, thr, v):
+    hte = HoverThrustEstimator()
+    for _ in range(3):
+        st_ = hte.update(dt, acc, thr, v)
+    p = hte.params
+    assert p.hover_thrust_initial - p.thrust_range - 1e-12 <= st_.hover_thrust_norm <= p.hover_thrust_initial + p.thrust_range + 1e-12
+    assert math.isfinite(st_.variance)
+
+
+@settings(max_examples=200, deadline=None)
+@given(w=st.tuples(anyf, anyf, anyf), a=st.tuples(anyf, anyf, anyf), dt=anyf)
+def test_rate_command_always_finite_and_limited(w, a, dt):
+    conv = RateCommandConverter()
+    rc = conv.update(AttitudeState((1.0, 0.0, 0.0, 0.0), w), AngularAccelerationCommand(a, (0.0, 0.0, 0.0)), dt)
+    lim = conv.gains.rate_max_rad_s
+    assert all(math.isfinite(x) and abs(x) <= lim[i] for i, x in enumerate(rc.body_rate_frd_rad_s))

@@ -35,19 +35,22 @@ def limit_acceleration(
 ) -> tuple[float, float, float, bool, bool]:
     """Clamp a NED acceleration: (ax, ay, az, horizontal_saturated, vertical_saturated).
 
-    Non-finite components are replaced by 0 and reported saturated (a law must never emit NaN).
+    A NaN component is replaced by 0, an infinite one saturates in its direction; both are
+    reported saturated (a law must never emit a non-finite number).
     """
     hsat = vsat = False
     if not (math.isfinite(ax) and math.isfinite(ay)):
-        ax = ay = 0.0
+        # ±inf keeps its direction (it saturates below); NaN has none and becomes 0
+        ax = 0.0 if ax != ax else math.copysign(1e300, ax) if math.isinf(ax) else ax
+        ay = 0.0 if ay != ay else math.copysign(1e300, ay) if math.isinf(ay) else ay
         hsat = True
     if not math.isfinite(az):
-        az = 0.0
+        az = 0.0 if az != az else math.copysign(1e300, az)
         vsat = True
-    n2 = ax * ax + ay * ay
+    n = math.hypot(ax, ay)  # no overflow for huge finite components
     h = lim.horizontal_m_s2
-    if n2 > h * h:
-        k = h / math.sqrt(n2)
+    if n > h:
+        k = h / n
         ax *= k
         ay *= k
         hsat = True

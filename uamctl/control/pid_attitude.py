@@ -183,7 +183,8 @@ class PidAttitude:
                 ei = e[i]
                 if sat[i] and ei * torque[i] > 0.0:
                     continue
-                f = max(0.0, 1.0 - (ei / (400.0 * _DEG)) ** 2)
+                r = ei / (400.0 * _DEG)
+                f = max(0.0, 1.0 - r * r)  # r*r, not r**2: float ** raises on overflow
                 n = it[i] + f * g.rate_k[i] * g.rate_i[i] * ei * dt_s
                 if math.isfinite(n):
                     lim = g.rate_int_lim[i]

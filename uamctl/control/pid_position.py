@@ -86,9 +86,9 @@ class PidPosition:
         vsx = g.xy_p * (rp[0] - p[0]) + rv[0]
         vsy = g.xy_p * (rp[1] - p[1]) + rv[1]
         vsz = clamp(g.z_p * (rp[2] - p[2]) + rv[2], -g.z_vel_max_up_m_s, g.z_vel_max_dn_m_s)
-        n2 = vsx * vsx + vsy * vsy
-        if n2 > g.xy_vel_max_m_s * g.xy_vel_max_m_s:
-            k = g.xy_vel_max_m_s / math.sqrt(n2)
+        n = math.hypot(vsx, vsy)
+        if n > g.xy_vel_max_m_s:
+            k = g.xy_vel_max_m_s / n
             vsx *= k
             vsy *= k
         # Measured acceleration for the D term: low-passed finite difference.

@@ -103,7 +103,8 @@ class ThrustCurve:
     def _f_max(self, battery_v: float | None) -> float:
         p = self.params
         if p.battery_compensation and battery_v is not None and math.isfinite(battery_v) and battery_v > 0.5:
-            return p.max_thrust_per_rotor_n * (battery_v / p.battery_reference_v) ** 2
+            k = battery_v / p.battery_reference_v
+            return p.max_thrust_per_rotor_n * k * k
         return p.max_thrust_per_rotor_n
 
     def max_total_n(self, battery_v: float | None = None) -> float:
@@ -204,7 +205,7 @@ def acceleration_to_thrust(
     fz = G_M_S2 - az
     if fz < gains.min_vertical_specific_force_m_s2:
         fz = gains.min_vertical_specific_force_m_s2
-    h = math.sqrt(ax * ax + ay * ay)
+    h = math.hypot(ax, ay)
     tan_max = math.tan(gains.tilt_max_rad)
     tilt_sat = h > fz * tan_max
     if tilt_sat:
@@ -212,7 +213,7 @@ def acceleration_to_thrust(
         ax *= k
         ay *= k
         h = fz * tan_max
-    n = math.sqrt(h * h + fz * fz)
+    n = math.hypot(h, fz)
     bz = (-ax / n, -ay / n, fz / n)
     cos_tilt = fz / n
     weight_n = curve.newtons_from_normalized(hover_thrust_norm, battery_v)
@@ -337,7 +338,8 @@ class HoverThrustEstimator:
         vx, vy, vz = velocity_ned_m_s
         noise_z = max(abs(vz) - p.vz_threshold_m_s + 1.0, 1.0)
         noise_xy = max(math.hypot(vx, vy) - p.vxy_threshold_m_s + 1.0, 1.0) if math.isfinite(vx + vy) else 1.0
-        scale = max(noise_xy, noise_z) ** 2
+        scale = max(noise_xy, noise_z)
+        scale = scale * scale  # not ** 2: float ** raises OverflowError
         ht = self._ht
         H = -G_M_S2 * thrust_up_norm / (ht * ht)
         R = self._acc_var * scale
