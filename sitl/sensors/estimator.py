@@ -23,6 +23,7 @@ matters to a client of the estimator —
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -102,6 +103,13 @@ class Estimator:
              c.rate_noise_tau_s),
             self._rng,
         )
+
+    def set_delay(self, delay_s: float) -> None:
+        """Change the estimator delay at run time (a fault); at most ``buffer_s``. A shorter delay
+        jumps the estimate forward; a longer one holds it until that much history has built up."""
+        if not (math.isfinite(delay_s) and 0.0 <= delay_s <= self.config.buffer_s):
+            raise ValueError(f"set_delay: delay_s must be within 0..{self.config.buffer_s} s, got {delay_s!r}")
+        self.config = dataclasses.replace(self.config, delay_s=float(delay_s))
 
     @property
     def origin_ned_m(self) -> np.ndarray | None:

@@ -47,8 +47,6 @@ class Imu:
         self._rng = rng
         self._accel_bias = np.array(config.accel_bias_m_s2, dtype=float)
         self._gyro_bias = np.array(config.gyro_bias_rad_s, dtype=float)
-        self._sig_a = np.array(config.accel_noise_m_s2, dtype=float)
-        self._sig_g = np.array(config.gyro_noise_rad_s, dtype=float)
         lat = math.radians(config.latitude_deg)
         self._earth_n = math.cos(lat) * EARTH_RATE_RAD_S
         self._earth_d = -math.sin(lat) * EARTH_RATE_RAD_S
@@ -65,6 +63,28 @@ class Imu:
     @property
     def gyro_bias_rad_s(self) -> np.ndarray:
         return self._gyro_bias.copy()
+
+    def set_bias(self, accel_bias_m_s2: tuple[float, float, float] | None = None,
+                 gyro_bias_rad_s: tuple[float, float, float] | None = None) -> None:
+        """Set the constant biases at run time (a sensor fault); ``None`` keeps one."""
+        for name, b in (("accel_bias_m_s2", accel_bias_m_s2), ("gyro_bias_rad_s", gyro_bias_rad_s)):
+            if b is not None and (len(b) != 3 or not all(math.isfinite(float(x)) for x in b)):
+                raise ValueError(f"set_bias: {name} must be 3 finite numbers, got {b!r}")
+        if accel_bias_m_s2 is not None:
+            self._accel_bias = np.array(accel_bias_m_s2, dtype=float)
+        if gyro_bias_rad_s is not None:
+            self._gyro_bias = np.array(gyro_bias_rad_s, dtype=float)
+
+    def set_noise(self, accel_noise_m_s2: tuple[float, float, float] | None = None,
+                  gyro_noise_rad_s: tuple[float, float, float] | None = None) -> None:
+        """Set the white-noise σ (with thrust) at run time; ``None`` keeps one."""
+        for name, n in (("accel_noise_m_s2", accel_noise_m_s2), ("gyro_noise_rad_s", gyro_noise_rad_s)):
+            if n is not None and (len(n) != 3 or not all(math.isfinite(float(x)) and float(x) >= 0 for x in n)):
+                raise ValueError(f"set_noise: {name} must be 3 finite values >= 0, got {n!r}")
+        if accel_noise_m_s2 is not None:
+            self._sig_a_list = [float(x) for x in accel_noise_m_s2]
+        if gyro_noise_rad_s is not None:
+            self._sig_g_list = [float(x) for x in gyro_noise_rad_s]
 
     def reset(self) -> None:
         self._accel_bias = np.array(self.config.accel_bias_m_s2, dtype=float)

@@ -198,3 +198,27 @@ def test_sensor_config_loads_from_toml_table():
     cfg = load_section(SensorConfig, {"estimator": {"delay_s": 0.05, "position_init_s": 5.0}, "imu": {"earth_rate": False}})
     assert cfg.estimator.delay_s == 0.05 and cfg.estimator.position_init_s == 5.0 and not cfg.imu.earth_rate
     assert cfg.imu.accel_noise_m_s2 == (0.5, 1.7, 1.4)
+
+
+def test_runtime_sensor_faults():
+    est = Estimator(_quiet_estimator(delay_s=0.0), np.random.default_rng(0))
+    last = None
+    for k in range(300):
+        t = k * 0.004
+        if k == 150:
+            est.set_delay(0.1)
+        o = est.update(truth_at(t), t)
+        if o is not None:
+            last = o
+    assert last.time_s - last.sample_time_s == pytest.approx(0.1, abs=1e-12)
+    with pytest.raises(ValueError):
+        est.set_delay(5.0)
+    imu = Imu(ImuConfig(earth_rate=False, accel_noise_idle_m_s2=0.0, gyro_noise_idle_rad_s=0.0), np.random.default_rng(0))
+    imu.set_bias(gyro_bias_rad_s=(0.0, 0.05, 0.0))
+    s = imu.update(truth_at(0.0), 0.0)
+    np.testing.assert_allclose(s.gyro_frd_rad_s, [0.0, 0.05, 0.0], atol=1e-15)
+    imu.set_noise(accel_noise_m_s2=(0.0, 0.0, 0.0), gyro_noise_rad_s=(0.0, 0.0, 0.0))
+    s = imu.update(truth_at(0.0, thrust=(5, 5, 5, 5)), 0.004)
+    np.testing.assert_allclose(s.accel_frd_m_s2, [0.0, 0.0, -GRAVITY_M_S2], atol=1e-15)
+    with pytest.raises(ValueError):
+        imu.set_noise(accel_noise_m_s2=(-1.0, 0.0, 0.0))
