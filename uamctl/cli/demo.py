@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     from uamctl.app_config import load_flight_config
     from uamctl.flight import missions
+    from uamctl.flight.flight_log import FlightLogSink
     from uamctl.flight.report import BufferedSink, make_controller, metrics_table, plot, result_dict
     from uamctl.flight.runner import fly, run_loop
 
@@ -69,7 +70,9 @@ def run(args: argparse.Namespace) -> int:
         return 1
     say(f"uamctl demo: SITL started (pid {sitl.pid}); flying the 2 m square at 2 m with GFTSMC + IOHTC")
     mission = missions.square(config.control.takeoff_altitude_m, 2.0, edge_s=config.control.square_edge_s)
-    sink = BufferedSink()
+    buffered = BufferedSink()
+    sink = FlightLogSink(out, time.monotonic(), also=buffered,
+                         info={"sys_name": "uamctl", "ver_sw": "uamctl demo", "mission": mission.name})
 
     async def flight():  # noqa: ANN202
         cores = []
@@ -88,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
             return await fly(config, mission, make_controller(config), say=say, sink=sink, on_core=cores.append)
         finally:
             watcher.cancel()
+            sink.close()
 
     try:
         result = run_loop(flight())
@@ -99,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
             except subprocess.TimeoutExpired:
                 os.killpg(sitl.pid, signal.SIGKILL)
                 sitl.wait()
-    paths = sink.write(out)
-    png = plot(sink, out / "square.png", "seed 000 square: GFTSMC + IOHTC on the SITL")
+    paths = [*sink.paths, *buffered.write(out)]
+    png = plot(buffered, out / "square.png", "seed 000 square: GFTSMC + IOHTC on the SITL")
     summary = result_dict(result)
     summary["rms_bound_m"] = RMS_BOUND_M
     summary["within_bound"] = bool(result.tracking.rms_norm_m < RMS_BOUND_M)

@@ -41,7 +41,14 @@ def run(args: argparse.Namespace) -> int:
         print("uamctl fly: the arm runtime is not part of this build yet; flying without the arm", file=sys.stderr)
     mission = make_mission(args.mission, config)
     controller = make_controller(config)
-    sink = BufferedSink()
+    buffered = BufferedSink()
+    sink = buffered
+    if args.log_dir:
+        import time
+
+        from uamctl.flight.flight_log import FlightLogSink
+
+        sink = FlightLogSink(args.log_dir, time.monotonic(), also=buffered, info={"mission": mission.name})
 
     def say(msg: str) -> None:
         if not args.json:
@@ -49,11 +56,15 @@ def run(args: argparse.Namespace) -> int:
 
     say(f"uamctl fly: {mission.name} over {config.link.connect}, {config.control.mode} "
         f"({config.control.position_law}+{config.control.attitude_law}) at {config.control.rate_hz:.0f} Hz")
-    result = run_loop(fly(config, mission, controller, say=say, sink=sink))
+    try:
+        result = run_loop(fly(config, mission, controller, say=say, sink=sink))
+    finally:
+        if sink is not buffered:
+            sink.close()  # type: ignore[union-attr]
     if args.log_dir:
         out = Path(args.log_dir)
-        sink.write(out)
-        plot(sink, out / "tracking.png", f"{mission.name}: {config.control.position_law}+{config.control.attitude_law}")
+        buffered.write(out)
+        plot(buffered, out / "tracking.png", f"{mission.name}: {config.control.position_law}+{config.control.attitude_law}")
         (out / "result.json").write_text(json.dumps(result_dict(result), indent=1))
     if args.json:
         print(json.dumps(result_dict(result)))

@@ -63,6 +63,8 @@ class BufferedSink:
     def record(self, kind: str, now_s: float, payload: object) -> None:
         if kind == "cycle":
             self.cycles.append(payload)  # type: ignore[arg-type]
+        elif kind in ("rx", "tx"):
+            return
         else:
             self.events.append((now_s, str(payload)))
 

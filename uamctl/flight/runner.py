@@ -70,7 +70,9 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
     if on_core is not None:
         on_core(core)
     done = asyncio.Event()
-    transport = await open_link(core.client, config.link.connect, lambda evs: core.on_events(evs, loop.time()))
+    sink_ = core.sink
+    transport = await open_link(core.client, config.link.connect, lambda evs: core.on_events(evs, loop.time()),
+                                tap=lambda d, frame, now: sink_.record(d, now, frame))
 
     def tick(now_s: float, _k: int) -> None:
         core.tick(now_s)

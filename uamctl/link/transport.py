@@ -26,6 +26,7 @@ from uamctl.link.events import LinkEvent
 from uamctl.link.uri import LinkUri, parse_uri
 
 EventSink = Callable[[list[LinkEvent]], None]
+FrameTap = Callable[[str, bytes, float], None]  # ("rx" | "tx", bytes, now_s), e.g. a .tlog
 SERIAL_BACKLOG_BYTES = 8192
 
 
@@ -40,8 +41,9 @@ class TransportStats:
 
 
 class LinkTransport:
-    def __init__(self, client: MavlinkClient, uri: LinkUri, on_events: EventSink) -> None:
+    def __init__(self, client: MavlinkClient, uri: LinkUri, on_events: EventSink, tap: FrameTap | None = None) -> None:
         self.client = client
+        self.tap = tap
         self.uri = uri
         self.on_events = on_events
         self.stats = TransportStats()
@@ -100,7 +102,10 @@ class LinkTransport:
 
     # ---- data path -------------------------------------------------------------------------
     def feed(self, data: bytes) -> None:
-        self.client.receive_data(data, self._loop.time())
+        now = self._loop.time()
+        if self.tap is not None:
+            self.tap("rx", data, now)
+        self.client.receive_data(data, now)
         self.service()
 
     def service(self) -> None:
@@ -117,6 +122,10 @@ class LinkTransport:
     def write_frames(self, frames: list[bytes]) -> None:
         if not frames or self._closed:
             return
+        if self.tap is not None:
+            now = self._loop.time()
+            for f in frames:
+                self.tap("tx", f, now)
         if self._udp is not None:
             if self._peer is None:
                 self.stats.dropped_no_peer += len(frames)
@@ -201,7 +210,8 @@ class _Datagram(asyncio.DatagramProtocol):
         self.link.stats.send_errors += 1
 
 
-async def open_link(client: MavlinkClient, uri: str | LinkUri, on_events: EventSink) -> LinkTransport:
-    link = LinkTransport(client, parse_uri(uri) if isinstance(uri, str) else uri, on_events)
+async def open_link(client: MavlinkClient, uri: str | LinkUri, on_events: EventSink,
+                    tap: FrameTap | None = None) -> LinkTransport:
+    link = LinkTransport(client, parse_uri(uri) if isinstance(uri, str) else uri, on_events, tap)
     await link.open()
     return link
