@@ -44,10 +44,12 @@ class FakePx4Params:
         return self.codec.encode(msg)
 
     def hash(self) -> int:
+        """PX4 param_hash_check(): crc32part (no pre/post inversion) over name then value bytes."""
         crc = 0
         for n in self.names:
             v, t = self.params[n]
-            crc = zlib.crc32(n.encode() + struct.pack("<i" if t is ParamType.INT32 else "<f", v), crc)
+            for data in (n.encode(), struct.pack("<i" if t is ParamType.INT32 else "<f", v)):
+                crc = (~zlib.crc32(data, (~crc) & 0xFFFFFFFF)) & 0xFFFFFFFF
         return crc
 
     def receive(self, data: bytes) -> None:

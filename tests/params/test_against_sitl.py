@@ -80,6 +80,7 @@ def test_check_apply_pull_against_the_sitl(sitl_api_port, tmp_path, capsys) -> N
     assert main(["params", "check", "--connect", uri, str(changed)]) == 0
     pulled = tmp_path / "pulled.params"
     assert main(["params", "pull", "--connect", uri, str(pulled)]) == 0
-    capsys.readouterr()
+    # the SITL's hash is its own implementation of PX4's param_hash_check(): ours must agree
+    assert "values match the vehicle's _HASH_CHECK" in capsys.readouterr().out
     v = load_params_file(pulled, allow_unknown=True).values()
     assert v["COM_OF_LOSS_T"] == pytest.approx(0.8) and v["MAV_1_RATE"] == 20000 and v["MAV_1_CONFIG"] == 102

@@ -71,6 +71,7 @@ def test_check_apply_check_pull(tmp_path, capsys) -> None:
         assert "0 differ" in capsys.readouterr().out
         pulled = tmp_path / "pulled.params"
         assert _cli("pull", srv.port, pulled) == 0
+        assert "values match the vehicle's _HASH_CHECK" in capsys.readouterr().out
     f = load_params_file(pulled)
     assert len(f.entries) == len(fake.params)
     assert f.values()["MAV_1_CONFIG"] == 102 and f.values()["COM_RCL_EXCEPT"] == 4

@@ -62,6 +62,7 @@ def test_list_download_with_hash_check_and_bytewise_ints() -> None:
     done, _ = _run(client, server, ListFinished)
     assert done.ok and len(done.params) == len(all_params())
     assert done.hash_check == server.hash()
+    assert done.hash_ok is True
     assert "_HASH_CHECK" not in done.params
     assert done.params["MAV_1_MODE"].value == 2 and done.params["MAV_1_MODE"].type is ParamType.INT32
     assert done.params["SER_TEL2_BAUD"].value == 921600

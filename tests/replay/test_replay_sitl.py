@@ -46,6 +46,31 @@ def test_refly_on_the_sitl(tmp_path, capsys) -> None:
     assert max(d["rms_sitl_minus_logged_m"]) < 0.3
     assert not any(math.isnan(x) for x in d["rms_sitl_minus_logged_m"])
     assert (out / "sitl_refly.png").exists()
+    _check_recorded_sitl_flight(out / "sitl_refly.ulg")
+
+
+def _check_recorded_sitl_flight(path) -> None:
+    """The ULog recorded while flying the SITL: pyulog and our reader agree, whole and cut."""
+    import io
+
+    import numpy as np
+    from pyulog import ULog
+
+    from uamctl.logs.ulog_reader import read_ulog
+
+    data = path.read_bytes()
+    ref, ours = ULog(io.BytesIO(data)), read_ulog(data)
+    assert not ref.file_corruption and not ours.file_corruption and ours.truncated_tail_bytes == 0
+    for d in ref.data_list:
+        t = ours.topic(d.name, d.multi_id)
+        for k, v in d.data.items():
+            np.testing.assert_array_equal(t.data[k].astype(float), v.astype(float), err_msg=f"{d.name}.{k}")
+    assert len(ours.topic("uam_estimated_state")) > 3000          # 250 Hz for > 12 s
+    assert any("takeoff" in s.text for s in ours.logged_strings)
+    for cut in np.linspace(len(data) // 10, len(data) - 1, 25).astype(int):
+        r, o = ULog(io.BytesIO(data[:cut])), read_ulog(data[:cut])
+        for d in r.data_list:
+            assert len(o.topic(d.name, d.multi_id)) == len(d.data["timestamp"]), (cut, d.name)
 
 
 def test_refly_refuses_a_reference_outside_the_geofence(tmp_path, capsys, monkeypatch) -> None:

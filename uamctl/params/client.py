@@ -12,7 +12,8 @@ PX4 behaviour followed (``mavlink_parameters.cpp``, px4-reference §6.3):
   2139095041) would be altered by the float32→float64 conversion. Such values cannot be *sent*
   through pymavlink for the same reason; :meth:`ParamClient.set` refuses them.
 * ``PARAM_REQUEST_LIST`` is first answered with ``_HASH_CHECK`` (index 65535, the CRC of all
-  values): recorded as ``hash_check``, not counted as a parameter.
+  values): recorded as ``hash_check``, not counted as a parameter; ``ListFinished.hash_ok`` says
+  whether the downloaded values reproduce it (:func:`px4_param_hash`).
 * Requests are addressed to ``target_system``/``target_component`` (PX4 ignores broadcast
   reads). A ``PARAM_SET`` with a type different from the parameter's is dropped by PX4 with a
   ``[pm] param types mismatch`` STATUSTEXT and no echo; a STATUSTEXT naming the parameter while a
@@ -37,7 +38,9 @@ from __future__ import annotations
 
 import math
 import struct
+import zlib
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from uamctl.config.schema import param
@@ -85,6 +88,13 @@ class ListFinished:
     def ok(self) -> bool:
         return not self.error
 
+    @property
+    def hash_ok(self) -> bool | None:
+        """Whether the downloaded values reproduce PX4's ``_HASH_CHECK`` (None: PX4 sent none)."""
+        if self.hash_check is None or self.missing_indices:
+            return None
+        return px4_param_hash(self.params.values()) == self.hash_check
+
 
 @dataclass(frozen=True, slots=True)
 class ReadFinished:
@@ -122,6 +132,21 @@ def int32_is_sendable(value: int) -> bool:
     """False for int32 bit patterns that are float32 signaling NaNs (pymavlink would alter them)."""
     bits = value & 0xFFFFFFFF
     return not ((bits & 0x7F800000) == 0x7F800000 and bits & 0x007FFFFF and not bits & 0x00400000)
+
+
+def _crc32part(data: bytes, crc: int) -> int:
+    """PX4 ``crc32part``: the reflected CRC-32 table without zlib's pre- and post-inversion."""
+    return (~zlib.crc32(data, (~crc) & 0xFFFFFFFF)) & 0xFFFFFFFF
+
+
+def px4_param_hash(params: Iterable[ParamValue]) -> int:
+    """PX4 ``param_hash_check()``: crc32part over each parameter's name, then its 4 value bytes,
+    in index order (PX4 hashes the parameters it lists, i.e. the used ones)."""
+    crc = 0
+    for p in sorted(params, key=lambda p: p.index):
+        raw = struct.pack("<i", int(p.value)) if p.type is ParamType.INT32 else struct.pack("<f", float(p.value))
+        crc = _crc32part(raw, _crc32part(p.name.encode("ascii", errors="replace"), crc))
+    return crc
 
 
 def _raw_value_bytes(msg: MAVLinkMessage) -> bytes:

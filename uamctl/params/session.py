@@ -93,7 +93,9 @@ async def run_action(args: argparse.Namespace, out: TextIO) -> int:
                                  vehicle_id=args.target_system, component_id=args.target_component,
                                  header=header)
             write_params_file(args.file, text)
-            print(f"wrote {len(vehicle)} parameters to {args.file}", file=out)
+            verdict = {True: "values match the vehicle's _HASH_CHECK", False: "WARNING: values do not reproduce "
+                       "the vehicle's _HASH_CHECK (a value changed during the download?)", None: "no _HASH_CHECK sent"}
+            print(f"wrote {len(vehicle)} parameters to {args.file} ({verdict[listing.hash_ok]})", file=out)
             return 0
         assert params_file is not None
         diffs = differences(params_file, vehicle)
