@@ -54,10 +54,9 @@ Step-function design (style.md §6): inputs are held between calls, ``advance(n)
 
 Updated once per ``advance`` (held over its ``n`` steps, so call it at the flight stack's rate):
 wind force ``KDV·w`` (steady + Ornstein-Uhlenbeck gust, exact discretisation, seeded) and the rotor
-gyroscopic torque ``−ω × h``, ``h = −Jr·Σ sᵢωᵢ·ẑ_FRD``, both through ``xfrc_applied``; joint loads
-through ``qfrc_applied``; the grasp check (weld on when the jaws have closed on the payload with
-it between them, off when they open past it). Not modelled: the rotor spin-up reaction torque ``Jr·ω̇``, blade flapping,
-ground effect, battery sag on thrust (the battery model is in ``sitl.sensors``).
+torques ``−ω × h − dh/dt`` (gyroscopic and spin-up reaction, ``h = −Jr·Σ sᵢωᵢ·ẑ_FRD``,
+``dωᵢ/dt = (ω_cmd,i − ωᵢ)/τ``), both through ``xfrc_applied``; joint loads through ``qfrc_applied``; the grasp check (weld on when the jaws have closed on the payload with
+it between them, off when they open past it). Not modelled: blade flapping, ground effect, battery sag on thrust (the battery model is in ``sitl.sensors``).
 
 Truth timing: positions, velocities and attitude are at ``time_s``; the specific force and the
 angular acceleration come from the last step's dynamics (evaluated at ``time_s - timestep_s``,
@@ -214,7 +213,7 @@ class Plant:
         self._kdv = vehicle.body.drag_linear_n_per_m_s
         self._thrust_scale = disturbances.thrust_scale
         self._inv_tmax_scaled = 1.0 / (self._tmax * self._thrust_scale)
-        self._jr_k = self._jr * self._wmax / math.sqrt(self._thrust_scale)  # Jr·ω per sqrt(act)
+        self._rotor_tau_s = rot.time_constant_s
         self._motor_scale = np.array(disturbances.motor_thrust_scale, dtype=float)
         self._motor_scale_list = self._motor_scale.tolist()
         self._u = (0.0, 0.0, 0.0, 0.0)
@@ -413,7 +412,6 @@ class Plant:
         if thrust_scale is not None:
             self._thrust_scale = float(thrust_scale)
             self._inv_tmax_scaled = 1.0 / (self._tmax * self._thrust_scale)
-            self._jr_k = self._jr * self._wmax / math.sqrt(self._thrust_scale)
             self._write_motor_ctrl()
 
     def set_point_mass(self, slot: int, mass_kg: float, position_frd_m: ArrayLike) -> None:
@@ -510,23 +508,34 @@ class Plant:
             self._weld()
 
     def _apply_external(self) -> None:
-        """Wind force and rotor gyroscopic torque on the vehicle body, joint loads on the servos."""
+        """Wind force and rotor torques on the vehicle body, joint loads on the servos."""
         kdv = self._kdv
         wn, gn = self._wind_ned, self._gust_ned
         f = self._xfrc_vehicle
         # world NED -> MuJoCo ENU (sitl.physics.frames): (n, e, d) -> (e, n, -d)
         f[0:3] = (kdv * (wn[1] + gn[1]), kdv * (wn[0] + gn[0]), -kdv * (wn[2] + gn[2]))
         if self._jr > 0.0:
-            a0, a1, a2, a3 = self._act.tolist()[0:4]
+            # Rotor angular momentum h = Jr·Σ sᵢωᵢ along FLU +z (s = +1: CCW seen from above). The
+            # body feels -ω × h (gyroscopic) and -dh/dt (the reaction of spinning rotors up or down,
+            # dωᵢ/dt from the lag: (ω_cmd - ω)/τ, the speed-domain form of the thrust lag).
             sq = math.sqrt
-            s0, s1, s2, s3 = self._spins_list
-            hz = self._jr_k * (s0 * sq(a0 if a0 > 0.0 else 0.0) + s1 * sq(a1 if a1 > 0.0 else 0.0)
-                               + s2 * sq(a2 if a2 > 0.0 else 0.0) + s3 * sq(a3 if a3 > 0.0 else 0.0))
+            act = self._act.tolist()
+            ctrl = self._ctrl.tolist()
+            k = self._wmax / sq(self._thrust_scale)
+            inv_tau = 1.0 / self._rotor_tau_s
+            h = 0.0
+            hdot = 0.0
+            for i, s in enumerate(self._spins_list):
+                a, c = act[i], ctrl[i]
+                w = k * sq(a) if a > 0.0 else 0.0
+                h += s * w
+                hdot += s * ((k * sq(c) if c > 0.0 else 0.0) - w) * inv_tau
+            hz, hzdot = self._jr * h, self._jr * hdot
             _, _, _, wx, wy, _ = self._qvel[0:6].tolist()
-            # −ω × (0, 0, hz) in FLU, then to world with the body's rotation matrix
-            tx, ty = -wy * hz, wx * hz
+            tx, ty, tz = -wy * hz, wx * hz, -hzdot
             r = self._xmat_vehicle.tolist()
-            f[3:6] = (r[0] * tx + r[1] * ty, r[3] * tx + r[4] * ty, r[6] * tx + r[7] * ty)
+            f[3:6] = (r[0] * tx + r[1] * ty + r[2] * tz, r[3] * tx + r[4] * ty + r[5] * tz,
+                      r[6] * tx + r[7] * ty + r[8] * tz)
         if self._loads_dirty:
             self.data.qfrc_applied[self._joint_dof_for_servo] = self._joint_load
             self._loads_dirty = False

@@ -556,3 +556,19 @@ def test_point_masses_folded_into_the_airframe_match_mujoco_bodies(vehicle):
     np.testing.assert_allclose(m_plant, m_ref, atol=3e-7)
     np.testing.assert_allclose(m_plant[:3, :], m_ref[:3, :], atol=1e-12)
     np.testing.assert_allclose(p.data.qfrc_bias, rd.qfrc_bias, atol=1e-9)
+
+
+def test_rotor_spin_up_reaction_torque(vehicle):
+    p = Plant(vehicle)
+    _no_gravity_no_drag(p)
+    p.reset(position_ned_m=(0.0, 0.0, -5.0), joint_rad=STRAIGHT_DOWN)
+    p.set_motor_commands([0.8, 0.8, 0.05, 0.05])  # spin the CCW pair up from rest
+    p.advance(1)
+    b = mujoco.mj_name2id(p.model, mujoco.mjtObj.mjOBJ_BODY, "vehicle")
+    tau_flu = p.data.xmat[b].reshape(3, 3).T @ p.data.xfrc_applied[b, 3:6]
+    r = vehicle.rotors
+    w_cmd = r.max_speed_rad_s * math.sqrt(float(thrust_fraction(np.array([0.8]), r.thrust_curve_quadratic, r.idle_command, True)[0]))
+    # reaction on the body of 2 CCW rotors accelerating from 0: +Jr·Σ dω/dt about FRD z = -FLU z
+    expected_frd_z = r.rotor_inertia_kg_m2 * 2 * w_cmd / r.time_constant_s
+    assert -tau_flu[2] == pytest.approx(expected_frd_z, rel=1e-9)
+    assert expected_frd_z > 0.05  # N·m: comparable to the rotors' drag torque, not negligible
