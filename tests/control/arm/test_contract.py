@@ -26,7 +26,7 @@ def _state(q=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0)):
 
 
 def test_registry_names():
-    assert NAMES == ["abstgsmc", "ctc", "ntsmc", "pid", "smc"]
+    assert NAMES == ["abstgsmc", "ansmc", "ctc", "ntsmc", "pid", "smc"]
     with pytest.raises(ConfigError, match="unknown"):
         make_arm_law("lqr", ARM)
     with pytest.raises(ConfigError, match="ntsmc.zetta"):
@@ -44,7 +44,7 @@ def test_protocol_and_zero_error_output(name):
     cmd = law.update(_state(q), _ref(q), 0.005)
     assert isinstance(cmd, JointCommand) and cmd.valid
     g = ARM.dynamics.gravity_vector(q)
-    if name in ("ctc", "ntsmc", "abstgsmc"):
+    if name in ("ctc", "ntsmc", "abstgsmc", "ansmc"):
         # Model-based: on the trajectory at rest the output is the gravity torque exactly.
         np.testing.assert_allclose(cmd.torque_nm, g, atol=1e-12)
     elif name == "pid":

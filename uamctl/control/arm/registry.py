@@ -1,4 +1,4 @@
-"""Arm joint laws by name: ``ntsmc``, ``smc``, ``ctc``, ``pid``, ``abstgsmc``.
+"""Arm joint laws by name: ``ntsmc``, ``smc``, ``ctc``, ``pid``, ``abstgsmc``, ``ansmc``.
 
 ``make_arm_law(name, arm, gains_table)`` builds a law from a TOML-style mapping of its gains
 (unknown keys and out-of-range values raise :class:`uamctl.config.schema.ConfigError` naming the
@@ -9,7 +9,8 @@ key). Names:
   :mod:`uamctl.control.arm.gain_validation`);
 * ``ctc`` — computed-torque control, seeds 002/003;
 * ``pid`` — PID, seed 002's baseline gains;
-* ``abstgsmc`` — adaptive barrier-function super-twisting global SMC, seed 004 (reconstructed).
+* ``abstgsmc`` — adaptive barrier-function super-twisting global SMC, seed 004 (reconstructed);
+* ``ansmc`` — adaptive nonlinear SMC, seed 004's comparator (reconstructed).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 
 from uamctl.config.schema import ConfigError, load_section
 from uamctl.control.arm.abstgsmc import Abstgsmc, AbstgsmcGains
+from uamctl.control.arm.ansmc import Ansmc, AnsmcGains
 from uamctl.control.arm.ctc import Ctc, CtcGains
 from uamctl.control.arm.ntsmc import Ntsmc, NtsmcGains
 from uamctl.control.arm.output import ServoOutputOptions
@@ -33,6 +35,7 @@ ARM_LAWS: dict[str, tuple[type, type]] = {
     "ctc": (Ctc, CtcGains),
     "pid": (Pid, PidGains),
     "abstgsmc": (Abstgsmc, AbstgsmcGains),
+    "ansmc": (Ansmc, AnsmcGains),
 }
 
 
