@@ -63,7 +63,8 @@ def test_battery_compensation_scales_full_thrust_with_voltage_squared():
     t_full = curve.normalized_from_newtons(20.0, battery_v=16.0)
     t_sag = curve.normalized_from_newtons(20.0, battery_v=14.0)
     assert t_sag == pytest.approx(t_full * (16.0 / 14.0) ** 2, rel=1e-12)
-    assert curve.normalized_from_newtons(20.0, battery_v=float("nan")) == t_full
+    for bad in (float("nan"), 0.0, 2.0, 40.0, 3e154):  # not a plausible 16 V pack reading
+        assert curve.normalized_from_newtons(20.0, battery_v=bad) == t_full
 
 
 def test_hover_and_tilt_and_yaw():

@@ -102,7 +102,10 @@ class ThrustCurve:
 
     def _f_max(self, battery_v: float | None) -> float:
         p = self.params
-        if p.battery_compensation and battery_v is not None and math.isfinite(battery_v) and battery_v > 0.5:
+        # A reading outside 30–150 % of the reference voltage is a sensor fault, not a pack:
+        # no compensation then (a wrong F_max would be worse than none).
+        if (p.battery_compensation and battery_v is not None
+                and 0.3 * p.battery_reference_v <= battery_v <= 1.5 * p.battery_reference_v):
             k = battery_v / p.battery_reference_v
             return p.max_thrust_per_rotor_n * k * k
         return p.max_thrust_per_rotor_n
