@@ -75,7 +75,8 @@ CMD_DO_SET_HOME = 179
 CMD_DO_FLIGHTTERMINATION = 185
 CMD_COMPONENT_ARM_DISARM = 400
 
-_AUTO_SUB_TO_NAV = {
+_POSCTL_SUB_TO_NAV: dict[int, int] = {PosctlSubMode.ORBIT: NavState.ORBIT, PosctlSubMode.SLOW: NavState.POSITION_SLOW}
+_AUTO_SUB_TO_NAV: dict[int, int] = {
     AutoSubMode.TAKEOFF: NavState.AUTO_TAKEOFF,
     AutoSubMode.LOITER: NavState.AUTO_LOITER,
     AutoSubMode.MISSION: NavState.AUTO_MISSION,
@@ -330,6 +331,7 @@ class Commander:
     def _evaluate(self, now_s: float) -> None:
         prev_nav = self.nav_state
         cause = ""
+        nav: int
         if self.termination:
             action, nav = Action.TERMINATE, NavState.TERMINATION
         elif not self.armed:
@@ -493,7 +495,7 @@ class Commander:
             elif main == MainMode.ALTCTL:
                 desired = NavState.ALTCTL
             elif main == MainMode.POSCTL:
-                desired = {PosctlSubMode.ORBIT: NavState.ORBIT, PosctlSubMode.SLOW: NavState.POSITION_SLOW}.get(sub, NavState.POSCTL)
+                desired = _POSCTL_SUB_TO_NAV.get(sub, NavState.POSCTL)
             elif main == MainMode.AUTO:
                 if sub == 0:
                     desired = NavState.AUTO_MISSION

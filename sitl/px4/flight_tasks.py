@@ -15,7 +15,8 @@ and the navigator:
 - Descend: level, MPC_LAND_SPEED down (velocity if the vertical velocity is valid, else a
   slightly-below-hover thrust through an acceleration setpoint).
 - Position / Altitude (sticks): velocity (Position) or tilt (Altitude) from the sticks with
-  MPC_HOLD_DZ deadzone, hold when centred; climb from throttle about 0.5; yaw rate MPC_MAN_Y_MAX.
+  MPC_HOLD_DZ deadzone; centred sticks brake with a zero velocity setpoint and lock the position
+  once slower than 0.3 m/s; climb from throttle about 0.5; yaw rate MPC_MAN_Y_MAX.
 
 Simplified against PX4 (documented): no jerk-limited trajectory generator (PX4 smooths with
 MPC_JERK_AUTO); the setpoints step and the position controller's velocity limits shape them.
@@ -232,6 +233,9 @@ class DescendTask(FlightTask):
         return Setpoint(acceleration=(0.0, 0.0, 0.1 * G), yaw=NAN, yawspeed=0.0)
 
 
+_LOCK_SPEED_M_S = 0.3
+
+
 def _deadzone(v: float, dz: float) -> float:
     if abs(v) <= dz:
         return 0.0
@@ -268,18 +272,25 @@ class ManualPositionTask(FlightTask):
             acc[0] = G * tilt * (c * pitch - s * roll)
             acc[1] = G * tilt * (s * pitch + c * roll)
         elif roll == 0.0 and pitch == 0.0:
-            if self.hold_xy is None:
+            # brake with a zero velocity setpoint, lock the position once slow (PX4's position lock)
+            if self.hold_xy is None and math.hypot(ctx.velocity[0], ctx.velocity[1]) < _LOCK_SPEED_M_S:
                 self.hold_xy = ctx.position[:2]
-            pos[0], pos[1] = self.hold_xy
+            if self.hold_xy is None:
+                vel[0] = vel[1] = 0.0
+            else:
+                pos[0], pos[1] = self.hold_xy
         else:
             self.hold_xy = None
             vmax = p.get_float("MPC_VEL_MANUAL")
             vel[0] = vmax * (c * pitch - s * roll)
             vel[1] = vmax * (s * pitch + c * roll)
         if climb == 0.0:
-            if self.hold_z is None:
+            if self.hold_z is None and abs(ctx.velocity[2]) < _LOCK_SPEED_M_S:
                 self.hold_z = ctx.position[2]
-            pos[2] = self.hold_z
+            if self.hold_z is None:
+                vel[2] = 0.0
+            else:
+                pos[2] = self.hold_z
         else:
             self.hold_z = None
             vel[2] = -climb * (p.get_float("MPC_Z_VEL_MAX_UP") if climb > 0 else p.get_float("MPC_Z_VEL_MAX_DN"))

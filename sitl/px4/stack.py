@@ -130,6 +130,7 @@ class Px4Stack:
         self._pos_active = False
         self._pos_dt: float | None = None
         self._next_land_s = 0.0
+        self._battery_scale = 1.0
         self._att_in: tuple[Q, Q, float] | None = None
         self._was_armed = False
         self._hold_handover: V3 | None = None
@@ -146,6 +147,10 @@ class Px4Stack:
         self._yaw_tq_cutoff = p.get_float("MC_YAW_TQ_CUTOFF")
         self._use_hte = p.get_int("MPC_USE_HTE") == 1
         self._fwdextsp = p.get_int("MAV_FWDEXTSP") == 1
+        self._bat_scale_en = p.get_int("MC_BAT_SCALE_EN") == 1
+        self._bat_cells = p.get_int("BAT1_N_CELLS")
+        self._bat_v_empty = p.get_float("BAT1_V_EMPTY")
+        self._bat_v_charged = p.get_float("BAT1_V_CHARGED")
         self._setup_filters(self._filter_rate_hz)
         if hasattr(self, "_rate_ctl"):
             self._rate_ctl.gains = self._rate_gains
@@ -213,6 +218,8 @@ class Px4Stack:
         if abs(rate_est - self._filter_rate_hz) > 0.1 * self._filter_rate_hz:
             self._setup_filters(rate_est)
         self._sense(imu, dt)
+        if self._bat_scale_en:
+            self._battery_scale = self._battery_scale_of(battery)
         new_est = estimate is not None and estimate.time_s != self._est_t
         if new_est:
             self._take_estimate(estimate)  # type: ignore[arg-type]
@@ -256,6 +263,14 @@ class Px4Stack:
             self._rates_sp = _t3(r.rates_frd_rad_s)
             self._thrust_body = _t3(r.thrust_body)
         return self._rate_loop(now_s, dt)
+
+    def _battery_scale_of(self, battery: BatteryState | None) -> float:
+        """``Battery::computeScale``: V_charged / cell voltage, 1 … 1.3 (MC_BAT_SCALE_EN)."""
+        if battery is None or self._bat_cells <= 0 or not math.isfinite(battery.voltage_v):
+            return 1.0
+        cell_v = min(max(battery.voltage_v / self._bat_cells, self._bat_v_empty), self._bat_v_charged)
+        scale = self._bat_v_charged / cell_v if cell_v > 0.0 else 1.0
+        return 1.3 if scale > 1.3 else 1.0 if not scale >= 1.0 else scale
 
     def _sense(self, imu: ImuSample, dt: float) -> None:
         g0, g1, g2 = imu.gyro_frd_rad_s.tolist()
@@ -484,6 +499,10 @@ class Px4Stack:
         if not math.isfinite(tq_z):
             self._yaw_lpf.reset(0.0)
         tz = self._thrust_body[2]
+        if self._bat_scale_en:
+            k = self._battery_scale
+            torque = (torque[0] * k, torque[1] * k, torque[2] * k)
+            tz *= k
         tz = 0.0 if not math.isfinite(tz) else -1.0 if tz < -1.0 else 1.0 if tz > 1.0 else tz
         alloc = self._alloc
         u = alloc.allocate(torque, tz)

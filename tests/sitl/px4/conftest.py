@@ -47,6 +47,7 @@ class QuadSim:
     u: np.ndarray = field(default_factory=lambda: np.zeros(4))
     cmd: np.ndarray = field(default_factory=lambda: np.zeros(4))
     extra_mass_kg: float = 0.0
+    rc: tuple[float, float, float, float] | None = None   # roll, pitch, yaw, throttle at 50 Hz
     steps: int = 0
     log: list[tuple[float, float, float, int, bool]] = field(default_factory=list)
     on_control: Callable[[QuadSim], None] | None = None
@@ -71,6 +72,10 @@ class QuadSim:
         if self.steps % self.control_every == 0:
             if self.on_control is not None:
                 self.on_control(self)
+            if self.rc is not None and self.steps % 10 == 0:
+                from sitl.px4.interface import ManualControl
+
+                self.stack.on_manual_control(ManualControl(self.t, *self.rc), self.t)
             imu = ImuSample(self.t, np.zeros(3), self.w.copy())
             out = self.stack.update(self.t, imu, self.estimate(), BatteryState(self.t, 16.0, 10.0, 0.9, 100.0))
             self.cmd = np.asarray(out.motor, dtype=float)
@@ -149,6 +154,7 @@ class Bench:
     stack: Px4Stack
     t: float = 0.0
     position_valid: bool = True
+    battery_v: float = 16.0
     rc: tuple[float, float, float, float] | None = None   # roll, pitch, yaw, throttle streamed at 50 Hz
     stream: object | None = None                          # (ocm, setpoint) factory streamed at 20 Hz
     _next_rc: float = 0.0
@@ -172,7 +178,7 @@ class Bench:
                 self.stack.on_offboard_setpoint(ocm, sp, self.t)
                 self._next_sp = self.t + 0.05
             self.stack.update(self.t, ImuSample(self.t, np.zeros(3), np.zeros(3)), self.estimate(),
-                              BatteryState(self.t, 16.0, 1.0, 0.9, 10.0))
+                              BatteryState(self.t, self.battery_v, 1.0, 0.9, 10.0))
             self.t += 0.004
 
     def command(self, command: int, *params: float, **kw) -> tuple[MavResult, tuple]:

@@ -207,3 +207,46 @@ def test_offboard_position_and_loss_hold(make_sim) -> None:
     sim.run(4.0)
     assert sim.pos == pytest.approx(target, abs=0.3)   # Hold keeps the vehicle where it was
     assert sim.stack.status().failsafe
+
+
+@pytest.mark.parametrize(("enable", "volts", "scale"), [(0, 14.4, 1.0), (1, 14.4, 4.05 / 3.6), (1, 12.0, 4.05 / 3.6), (1, 15.2, 4.05 / 3.8), (1, 17.0, 1.0)])
+def test_battery_scaling_of_thrust(make_bench, h, enable: int, volts: float, scale: float) -> None:
+    p = ParamStore()
+    p.set_value("MC_BAT_SCALE_EN", enable)
+    p.set_value("BAT1_N_CELLS", 4)
+    p.set_value("THR_MDL_FAC", 0.0)
+    b = make_bench(p)
+    b.battery_v = volts
+    b.stream = h.rates_stream(0.4)
+    b.tick(0.1)
+    b.command(SET_MODE, 1, 6, 0)
+    b.command(ARM, 1.0)
+    b.tick(0.1)
+    motor = b.stack.controller_view().actuator.motor
+    idle = b.stack.idle_command
+    assert (motor - idle) / (1 - idle) == pytest.approx([0.4 * scale] * 4, abs=1e-6)
+
+
+def test_position_mode_with_sticks(make_sim) -> None:
+    sim = make_sim()
+    sim.rc = (0.0, 0.0, 0.0, 0.5)
+    sim.run(0.3)
+    sim.command(TAKEOFF)
+    sim.command(ARM, 1.0)
+    assert sim.run_until(lambda s: s.stack.status().nav_state == NavState.AUTO_LOITER, 15.0)
+    sim.run(1.0)
+    sim.rc = (0.0, 0.6, 0.0, 0.5)       # pitch forward: the pilot takes over (COM_RC_OVERRIDE bit0)
+    sim.run(0.2)
+    assert sim.stack.status().nav_state == NavState.POSCTL
+    sim.run(3.0)
+    v_expect = 10.0 * (0.6 - 0.1) / 0.9    # MPC_VEL_MANUAL with the MPC_HOLD_DZ deadzone
+    assert sim.vel[0] > 0.5 * v_expect and abs(sim.vel[1]) < 0.3
+    alt = -sim.pos[2]
+    sim.rc = (0.0, 0.0, 0.0, 0.5)       # centred: brake and hold
+    sim.run(5.0)
+    x_hold = sim.pos[0]
+    sim.run(2.0)
+    assert abs(sim.pos[0] - x_hold) < 0.1 and -sim.pos[2] == pytest.approx(alt, abs=0.3)
+    sim.rc = (0.0, 0.0, 0.0, 1.0)       # full throttle: climb at MPC_Z_VEL_MAX_UP
+    sim.run(3.0)
+    assert -sim.vel[2] == pytest.approx(3.0, abs=0.3)
