@@ -314,10 +314,12 @@ class Px4MavlinkServer:
         self.stats.messages_handled += 1
         try:
             handler(msg, now_s)
-        except (ValueError, TypeError, KeyError, OverflowError, struct.error) as exc:
-            # A field combination our handlers did not foresee must not kill the link.
+        except Exception as exc:  # noqa: BLE001
+            # Wire input must never stop the simulation, even when it exposes a bug behind the
+            # handler (ours or the flight stack's): count it and say so on the link, loudly.
             self.stats.handler_errors += 1
-            self.stats.last_handler_error = f"{msg.get_type()}: {exc}"
+            self.stats.last_handler_error = f"{msg.get_type()}: {type(exc).__name__}: {exc}"
+            self._statustexts([(Severity.CRITICAL, f"SITL internal error on {msg.get_type()}: {type(exc).__name__}")])
 
     def _reject(self, reason: str) -> None:
         self.stats.rejected_by_reason[reason] = self.stats.rejected_by_reason.get(reason, 0) + 1

@@ -454,3 +454,15 @@ def test_unknown_messages_counted(make_rig):
     rig = make_rig()
     rig.send(M.MAVLink_vision_position_estimate_message(0, 0, 0, 0, 0, 0, 0))
     assert rig.server.stats.unknown_messages == 1
+
+
+def test_stack_exception_on_wire_input_is_counted_and_reported(make_rig):
+    rig = make_rig()
+
+    def broken(cmd, now_s):
+        raise ZeroDivisionError("bug behind the handler")
+    rig.stack.handle_command = broken
+    assert rig.send(cmd_long(400, (1, 0) + (NAN,) * 5)) == []
+    assert rig.server.stats.handler_errors == 1
+    assert "ZeroDivisionError" in rig.server.stats.last_handler_error
+    assert statustexts(rig.run(0.1)) == [(2, "SITL internal error on COMMAND_LONG: ZeroDivisionError")]

@@ -70,3 +70,36 @@ def test_scheduled_action_errors_are_collected_not_raised(make_sim):
     sim.run_for(0.05)
     assert sim.stats.action_errors and "motor index must be 0..3" in sim.stats.action_errors[0]
     assert math.isclose(sim.time_s, 0.05)
+
+
+def test_control_api_payload_mass_rc_and_bad_specs(make_sim):
+    sim, stack, _ = make_sim(with_server=False)
+    ctl = SimControl(sim, links={})
+    for dev in sim.servo_bus.devices.values():      # servos hold their pose (torque on), gripper closed
+        dev.write(64, b"\x01", 0.0)
+    # Mass first: Plant.set_point_mass while the payload is welded breaks the grasp (reported).
+    ctl.point_mass(0, 0.13, [-0.18, -0.18, 0.0])
+    grip = sim.servo_bus.devices[4]
+
+    def grasp() -> None:
+        ctl.payload(True)                         # fingers closed on the payload, welded
+        q = sim.plant.servo_positions_rad()[3]    # the gripper servo holds that closed angle
+        grip.write(116, int(round(2048 + q / (2 * math.pi / 4096))).to_bytes(4, "little", signed=True), sim.time_s)
+    sim.at(0.1, grasp)
+    ctl.apply_fault_spec("rc:0:0:0:0.5@0.2")
+    sim.run_for(0.5)
+    assert sim.truth.payload_attached
+    assert stack.manual and stack.manual[-1].throttle == 0.5 and len(stack.manual) >= 14   # 50 Hz from 0.2 s
+    ctl.rc_off()
+    n = len(stack.manual)
+    sim.run_for(0.2)
+    assert len(stack.manual) == n
+    with pytest.raises(ValueError, match=r"rc sticks: roll/pitch/yaw in -1..1"):
+        ctl.apply_fault_spec("rc:2:0:0:0.5")
+    with pytest.raises(ValueError, match="no link named 'api'"):
+        ctl.apply_fault_spec("link:api:cut:5")
+    # Release = weld off and the fingers open (closed fingers would grasp it again).
+    assert ctl.apply_json({"cmd": "payload", "attached": False}) == {"ok": True}
+    grip.write(116, sim.plant.vehicle.arm.gripper.open_position_tick.to_bytes(4, "little", signed=True), sim.time_s)
+    sim.run_for(0.5)
+    assert not sim.truth.payload_attached
