@@ -3,7 +3,7 @@
 Per NED axis on ``ẍ = u + d``, error ``e = x − x_d``:
 
     s = ė + β ⌈e⌋^(q/p)
-    u = ẍ_d − β (q/p) |e|^(q/p − 1) ė − k ⌈s⌋^(q/p) − d̂
+    u = ẍ_d − β (q/p) |e|^(q/p − 1) ė − k ⌈s⌋^(q/p) − d_ff
 
 enforcing ``ṡ = −k ⌈s⌋^(q/p)`` (control-spec §2). On the surface ``|e|`` reaches zero at
 ``t_s = |e(0)|^(1−q/p) / (β (1 − q/p))`` (``uamctl.control.sliding.ftsmc_sliding_time``): without
@@ -44,7 +44,7 @@ class FtsmcGains:
 
 
 def ftsmc_axis(g: FtsmcGains, e: float, de: float, acc_ref: float) -> tuple[float, float, bool]:
-    """One coordinate: (u, s, terminal_bounded), without d̂."""
+    """One coordinate: (u, s, terminal_bounded), without the feed-forward d_ff."""
     r = g.q / g.p
     h, dh, bounded = terminal(e, r, g.terminal_band_m)
     s = de + g.beta * h

@@ -4,26 +4,26 @@ Per NED axis on the mass-normalised translational dynamics ``ẍ = u + d`` (grav
 ``uamctl.control.thrust``), error ``e = x − x_d`` (measured − desired):
 
     s = ė + α e + β ⌈e⌋^(q/p)
-    u = ẍ_d − α ė − β (q/p) |e|^(q/p − 1) ė − φ s − γ ⌈s⌋^(q/p) − d̂
+    u = ẍ_d − α ė − β (q/p) |e|^(q/p − 1) ė − φ s − γ ⌈s⌋^(q/p) − d_ff − d̂
 
 which enforces the global fast terminal reaching law ``ṡ = −φ s − γ ⌈s⌋^(q/p)`` (Yu & Man's
 global fast terminal form; control-spec §2, *reconstructed*: the paper's equations (11)–(18)
-were lost in extraction). ``d̂`` is the known feed-forward disturbance acceleration (arm reaction,
-``TranslationalState.disturbance_acceleration_ned_m_s2``). This is seed 000's
+were lost in extraction). ``d_ff`` is the known feed-forward disturbance acceleration (arm
+reaction, ``TranslationalState.disturbance_acceleration_ned_m_s2``), ``d̂`` the integral below. This is seed 000's
 ``τ = M(ξ̈_d − …) + Cξ̇ + G`` with ``M = m I``, the gravity part moved into the thrust conversion.
 
 On the surface the error reaches zero at ``t_s = p/(α(p − q)) · ln((α|e(0)|^((p−q)/p) + β)/β)``
 (``uamctl.control.sliding.gftsmc_sliding_time``).
 
 Changes from the paper, for a vehicle that flies. (1) An integral of the sliding variable,
-``d̂̇ = k_i·s`` with ``u ← u − d̂`` (``integral_gain``; 0 gives the paper's law): it makes
+``d̂̇ = k_i·s`` (``integral_gain``; 0 gives the paper's law): it makes
 ``ṡ = −φ s − γ⌈s⌋^(q/p) + (d − d̂)``, so a constant unknown disturbance (wind drag, a payload the
 hover-thrust estimate has not learnt yet) leaves no steady error. The paper's law leaves the
 equilibrium ``φ s + γ⌈s⌋^(q/p) = d``, ``α e + β⌈e⌋^(q/p) = s``: 0.082 m for d = 1 m/s² with the
 default gains. With ``k_i = 2 s⁻²`` and φ = 2.5 s⁻¹ the linearised s-loop has ζ ≥ 0.88; d̂ is
 clamped to ``±integral_limit_m_s2`` and frozen while the output saturates. (2) The terminal
-term's singularity at
-``e = 0, ė ≠ 0`` is bounded by the rule in ``uamctl.control.sliding`` (band ``terminal_band_m``);
+term's singularity at ``e = 0, ė ≠ 0`` is bounded by the rule in ``uamctl.control.sliding`` (band
+``terminal_band_m``);
 the output saturates at the acceleration the tilted thrust can give (``limits``), and the number
 of saturated updates is reported. The paper's gain table was lost in extraction; the defaults
 below are chosen for this vehicle's actuator limits and a 250 Hz loop behind PX4's attitude loop.
@@ -74,7 +74,8 @@ class GftsmcGains:
 def gftsmc_axis(
     g: GftsmcGains, e: float, de: float, acc_ref: float
 ) -> tuple[float, float, bool]:
-    """One coordinate: (u, s, terminal_bounded) with u the desired acceleration, without d̂."""
+    """One coordinate, the paper's law: (u, s, terminal_bounded), u the desired acceleration
+    (the caller subtracts d_ff and the integral d̂ through ``acc_ref``)."""
     r = g.q / g.p
     h, dh, bounded = terminal(e, r, g.terminal_band_m)
     s = de + g.alpha * e + g.beta * h

@@ -3,7 +3,7 @@
 Per NED axis on ``ẍ = u + d``, error ``e = x − x_d``:
 
     s = ė + λ e
-    u = ẍ_d − λ ė − K sat(s/Φ) − d̂
+    u = ẍ_d − λ ė − K sat(s/Φ) − d_ff
     K̇ = ρ |s|          (K ∈ [K0, K_max])
 
 (control-spec §2). The surface is linear, so on it the error decays exponentially
