@@ -55,3 +55,17 @@ def test_sink_records_a_flight_that_replays(tmp_path) -> None:
     r = replay(f, [])
     x = r.tracking["position_m"]["x"]
     assert x["samples"] == 450 and x["rms"] == pytest.approx(0.05, rel=1e-6)
+
+
+def test_config_parameters_flatten_a_declared_config(tmp_path) -> None:
+    from uamctl.app_config import load_flight_config
+    from uamctl.logs.flight_sink import config_parameters
+
+    params = config_parameters(load_flight_config(None))
+    assert params["control.rate_hz"] == 250.0
+    assert params["safety.fence_half_size_m[1]"] == 10.0
+    assert params["arm.enabled"] == 0
+    assert "control.position_law" not in params            # strings go to the config text
+    sink = ULogFlightSink(tmp_path / "p.ulg", start_s=0.0, parameters=params)
+    sink.close()
+    assert ULog(str(tmp_path / "p.ulg")).initial_parameters["control.rate_hz"] == 250.0

@@ -18,6 +18,7 @@ module does not import the flight package.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -37,6 +38,30 @@ APP_STATES: tuple[str, ...] = (
     "landing", "disarming", "stopping", "failsafe_hold", "pilot", "reenter_stream", "reenter",
     "resumed", "done", "failed",
 )
+
+
+def config_parameters(config: object, prefix: str = "") -> dict[str, int | float]:
+    """A declared config (nested frozen dataclasses) as ULog parameters: numeric leaves only,
+    dotted names (``control.rate_hz``), bools as 0/1, tuples as ``name[i]``. Strings and other
+    leaves are in the ``uamctl_config`` text (info-multiple) instead."""
+    out: dict[str, int | float] = {}
+    if not dataclasses.is_dataclass(config):
+        return out
+    for f in dataclasses.fields(config):
+        v = getattr(config, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(v):
+            out.update(config_parameters(v, key + "."))
+        elif isinstance(v, bool):
+            out[key] = int(v)
+        elif isinstance(v, int) and -(2**31) <= v < 2**31:
+            out[key] = v
+        elif isinstance(v, float) and math.isfinite(v):
+            out[key] = v
+        elif isinstance(v, tuple) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            for i, x in enumerate(v):
+                out[f"{key}[{i}]"] = float(x) if isinstance(x, float) else int(x)
+    return out
 
 
 def _us(now_s: float) -> int:
