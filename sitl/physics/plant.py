@@ -236,6 +236,7 @@ class Plant:
         self._xmat_vehicle = dd.xmat[self._b_vehicle]
         self._touch_adr = int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "foot0")])
         self._attached = False
+        self._regrasp_blocked = False
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -280,6 +281,7 @@ class Plant:
         d.qpos[self._jq_arm] = q
         self._set_gripper_gap(self._grip.max_opening_m)
         self._attached = False
+        self._regrasp_blocked = False
         d.eq_active[self._eq_grasp] = 0
         self._gust.reset()
         self._gust_ned = self._gust.gust_ned_m_s
@@ -472,8 +474,12 @@ class Plant:
         self._weld()
 
     def release_payload(self) -> None:
+        """Let go of the payload by fiat; if the jaws are still closed on it, it is not grasped again
+        before they have opened."""
         self.data.eq_active[self._eq_grasp] = 0
         self._attached = False
+        gap = float(self.data.qpos[self._jq_grip])
+        self._regrasp_blocked = gap <= self._payload_diameter_m + _GRASP_RELEASE_MARGIN_M
 
     def _weld(self) -> None:
         m, d = self.model, self.data
@@ -489,14 +495,20 @@ class Plant:
         m.eq_data[e, 6:10] = qr
         d.eq_active[e] = 1
         self._attached = True
+        self._regrasp_blocked = False
 
     def _update_grasp(self) -> None:
         d = self.data
         gap = float(d.qpos[self._jq_grip])
+        opened = gap > self._payload_diameter_m + _GRASP_RELEASE_MARGIN_M
         if self._attached:
-            if gap > self._payload_diameter_m + _GRASP_RELEASE_MARGIN_M:
+            if opened:
                 self.release_payload()
             return
+        if self._regrasp_blocked:
+            if not opened:
+                return
+            self._regrasp_blocked = False
         if gap > self._payload_diameter_m + _GRASP_CLOSE_MARGIN_M:
             return
         wmat = d.xmat[self._b_wrist].reshape(3, 3)

@@ -253,6 +253,7 @@ def test_gripper_closes_on_payload_and_releases(vehicle):
     p.release_payload()
     p._set_gripper_gap(vehicle.arm.gripper.max_opening_m)  # noqa: SLF001 - test places the jaws open
     mujoco.mj_forward(p.model, p.data)
+    p.advance(1)  # the grasp check sees the jaws open (it runs once per advance)
     assert not p.truth().payload_attached
     closing = -6.0 if vehicle.arm.gripper.closed_position_tick < vehicle.arm.gripper.open_position_tick else 6.0
     p.set_servo_voltages([0.0, 0.0, 0.0, closing])
@@ -267,6 +268,19 @@ def test_gripper_closes_on_payload_and_releases(vehicle):
     p.advance(300)
     t = p.truth()
     assert not t.payload_attached and t.gripper_opening_m > 0.06
+    # a release by fiat with the jaws still closed is not undone by the next grasp check ...
+    p.set_servo_voltages([0.0, 0.0, 0.0, closing])
+    p.advance(300)
+    assert p.truth().payload_attached
+    p.release_payload()
+    p.advance(50)
+    assert not p.truth().payload_attached
+    # ... only a new open-close cycle grasps again
+    p.set_servo_voltages([0.0, 0.0, 0.0, -closing])
+    p.advance(300)
+    p.set_servo_voltages([0.0, 0.0, 0.0, closing])
+    p.advance(300)
+    assert p.truth().payload_attached
 
 
 def test_landing_gear_contact_takeoff_and_landing(vehicle, pilot):
