@@ -154,6 +154,7 @@ class Bench:
     stack: Px4Stack
     t: float = 0.0
     position_valid: bool = True
+    attitude_valid: bool = True
     battery_v: float = 16.0
     rc: tuple[float, float, float, float] | None = None   # roll, pitch, yaw, throttle streamed at 50 Hz
     stream: object | None = None                          # (ocm, setpoint) factory streamed at 20 Hz
@@ -163,7 +164,7 @@ class Bench:
     def estimate(self) -> EstimatorOutput:
         ok = self.position_valid
         return EstimatorOutput(self.t, self.t, np.zeros(3), np.zeros(3), np.zeros(3), np.array([1.0, 0, 0, 0]),
-                               np.zeros(3), ok, ok, ok, ok, True, 0.0, 47.397742, 8.545594, 488.0)
+                               np.zeros(3), ok, ok, ok, ok, self.attitude_valid, 0.0, 47.397742, 8.545594, 488.0)
 
     def tick(self, seconds: float = 0.004) -> None:
         from sitl.px4.interface import ManualControl

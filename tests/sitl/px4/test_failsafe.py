@@ -221,3 +221,16 @@ def test_gcs_required_for_arming_only_with_nav_dll_act(make_bench) -> None:
     b.stack.on_gcs_heartbeat(255, 6, b.t)
     b.tick(0.2)
     assert b.command(ARM, 1.0)[0] == MavResult.ACCEPTED
+
+
+def test_chain_ends_in_latched_termination_without_attitude(make_bench, h) -> None:
+    b = _armed_offboard(make_bench, h)
+    b.attitude_valid = False
+    b.position_valid = False
+    b.tick(0.2)
+    st = b.stack.status()
+    assert st.nav_state == NavState.TERMINATION and st.termination and h.system_status(st) == 8
+    b.attitude_valid = b.position_valid = True
+    b.tick(0.5)
+    assert b.stack.status().nav_state == NavState.TERMINATION   # latched until reboot
+    assert not b.stack.controller_view().actuator.motor.any()
