@@ -6,6 +6,7 @@ between the pieces, which unit tests of each piece cannot."""
 from __future__ import annotations
 
 import math
+import random
 
 from sitl.px4.rate_control import RateControl, RateGains
 from uamctl.control.attitude_common import AttitudePlant
@@ -29,7 +30,10 @@ TORQUE_PER_UNIT = (6.0, 6.0, 0.768)  # PX4's normalized mix on the default vehic
 PX4_RATE = RateGains(p=(0.15, 0.15, 0.2), i=(0.2, 0.2, 0.1), d=(0.003, 0.003, 0.0), ff=(0.0, 0.0, 0.0), int_lim=(0.3, 0.3, 0.3))
 
 
-def fly(rigid_body, position_law: str, attitude_law: str, t_end: float = 26.0, wind_m_s2: float = 0.0):
+def fly(rigid_body, position_law: str, attitude_law: str, t_end: float = 26.0, wind_m_s2: float = 0.0,
+        noise: tuple[float, float] = (0.0, 0.0)):
+    """``noise``: σ of the position (m) and velocity (m/s) the position law sees (EKF-like)."""
+    rng = random.Random(7)
     mass = VEHICLE.total_mass_kg
     curve = ThrustCurve.from_vehicle(VEHICLE)
     hover = curve.hover_thrust_norm(mass)
@@ -55,7 +59,9 @@ def fly(rigid_body, position_law: str, attitude_law: str, t_end: float = 26.0, w
     for k in range(int(round(t_end / dt))):
         if k % 2 == 0:  # companion at 125 Hz
             ref = traj.sample(t)
-            a_cmd = pos.update(TranslationalState(tuple(p), tuple(v)), ref, 2 * dt).acceleration_ned_m_s2
+            pm = tuple(x + rng.gauss(0.0, noise[0]) for x in p) if noise[0] else tuple(p)
+            vm = tuple(x + rng.gauss(0.0, noise[1]) for x in v) if noise[1] else tuple(v)
+            a_cmd = pos.update(TranslationalState(pm, vm), ref, 2 * dt).acceleration_ned_m_s2
             sp = acceleration_to_thrust(a_cmd, ref.yaw_rad, hover, curve, conv)
             st = body.state()
             cmd = att.update(st, attitude_reference_from_setpoint(sp, ref.yaw_rate_rad_s), 2 * dt)
@@ -107,3 +113,13 @@ def test_product_chain_rejects_a_steady_wind(rigid_body):
     assert max(e for t, e in product) < 0.1
     assert max(e for t, e in product if t > 25.0) < 0.003
     assert max(e for t, e in px4) > 3 * max(e for t, e in product)
+
+
+def test_product_chain_with_estimator_noise(rigid_body):
+    # σ 2 cm position, 5 cm/s velocity (EKF2-like with GPS/vision): the terminal terms' steep
+    # slope near zero must not turn the noise into large errors (measured: rms 7 mm, worst 18 mm;
+    # the PX4-like cascade: rms 38 mm, worst 68 mm)
+    errs = fly(rigid_body, "gftsmc", "iohtc", noise=(0.02, 0.05))
+    rms = math.sqrt(sum(e * e for t, e in errs) / len(errs))
+    assert rms < 0.015
+    assert max(e for t, e in errs) < 0.04

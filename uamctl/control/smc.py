@@ -11,6 +11,10 @@ Per NED axis on ``ẍ = u + d``, error ``e = x − x_d``:
 not grow while the output is saturated (a saturated actuator cannot use a larger gain), never
 exceeds ``gain_max``, and does not grow inside ``adaptation_dead_zone`` (set 0 for the paper's
 form; a small positive value stops the drift measurement noise causes). ``reset()`` restores K0.
+Measured in the whole-chain simulation (tests/control/test_flight_chain.py plant) with σ = 2 cm /
+5 cm/s position/velocity noise: with the paper's form K drifts to ``gain_max`` and the high
+``K/Φ`` turns the noise into a 0.17 m error at the end of the square; set the dead zone to a few
+σ of s on a real vehicle.
 """
 
 from __future__ import annotations
