@@ -37,6 +37,10 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         return asyncio.run(run_action(args, out=sys.stdout))
-    except (ParamError, SessionError, ConfigError, ConnectionError, OSError) as exc:
+    except (ParamError, SessionError, ConfigError, ConnectionError) as exc:
         print(f"uamctl params: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:   # socket / file errors: say which address or file
+        what = exc.filename or args.connect
+        print(f"uamctl params: error: {what}: {exc.strerror or exc}", file=sys.stderr)
         return 2

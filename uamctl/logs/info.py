@@ -49,8 +49,11 @@ def load_log(path: str | os.PathLike[str]) -> ULogFile | TlogFile:
     """Read a ULog or a tlog (by content). Raises ValueError with a message for the user."""
     try:
         ulog = is_ulog(path)
+        empty = os.path.getsize(path) == 0
     except OSError as exc:
         raise ValueError(f"{os.fspath(path)}: cannot read: {exc.strerror}") from None
+    if empty:
+        raise ValueError(f"{os.fspath(path)}: empty file")
     return read_ulog(path) if ulog else read_tlog(path)
 
 

@@ -141,6 +141,8 @@ def read_tlog(source: str | os.PathLike[str] | BinaryIO | bytes) -> TlogFile:
         else:
             out.unknown_ids[mid] = count
     if not out.records and n:
+        if out.truncated_tail_bytes == n:
+            raise ValueError(f"{path or 'input'}: {n} bytes, not even one complete telemetry record (cut short?)")
         raise ValueError(f"{path or 'input'}: no MAVLink telemetry record found ({n} bytes); is this a .tlog?")
     if out.truncated_tail_bytes:
         out.warnings.append(f"the last {out.truncated_tail_bytes} bytes are an incomplete record (file cut short)")
