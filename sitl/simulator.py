@@ -286,8 +286,8 @@ class Simulator:
     ) -> None:
         """Pace the lockstep loop to the wall clock: SITL time = start + speed x elapsed wall time.
 
-        If the host cannot keep up, SITL time falls behind (never skips physics); the largest lag
-        is in ``stats.realtime_lag_max_s``.
+        If the host cannot keep up, SITL time falls behind and then catches up (physics is never
+        skipped); the largest delay of the loop behind its plan is ``stats.realtime_lag_max_s``.
         """
         if not (math.isfinite(speed_factor) and speed_factor > 0):
             raise ValueError(f"speed_factor must be > 0, got {speed_factor!r}")
@@ -295,8 +295,13 @@ class Simulator:
         t0_wall = time.monotonic()
         t0_sim = self.time_s
         end = None if duration_s is None else t0_sim + duration_s
+        planned_s: float | None = None
         while not self._stop:
             target = t0_sim + (time.monotonic() - t0_wall) * speed_factor
+            if planned_s is not None and target - planned_s > self.stats.realtime_lag_max_s:
+                # How much later (in SITL time) than planned the loop got to run: scheduler
+                # stalls and steps that took longer than the time they simulate.
+                self.stats.realtime_lag_max_s = target - planned_s
             if end is not None:
                 target = min(target, end)
             self.step_until(target)
@@ -304,12 +309,11 @@ class Simulator:
                 on_tick(self)
             if end is not None and self.time_s >= end:
                 return
-            lag = target - self.time_s
-            if lag > self.stats.realtime_lag_max_s:
-                self.stats.realtime_lag_max_s = lag
-            next_event_s = min(self._next_io, self._next_control, self._next_servo) * self.dt_s
-            wall_wait = (next_event_s - (t0_sim + (time.monotonic() - t0_wall) * speed_factor)) / speed_factor
-            await asyncio.sleep(min(max(wall_wait, 0.0), max_sleep_s))
+            planned_s = min(self._next_io, self._next_control, self._next_servo) * self.dt_s
+            now_sim = t0_sim + (time.monotonic() - t0_wall) * speed_factor
+            wait_s = min(max((planned_s - now_sim) / speed_factor, 0.0), max_sleep_s)
+            planned_s = max(min(planned_s, now_sim + wait_s * speed_factor), self.time_s)
+            await asyncio.sleep(wait_s)
 
     def close(self) -> None:
         for ep in self.endpoints:
