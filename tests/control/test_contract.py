@@ -207,6 +207,14 @@ def test_gains_from_toml_file(tmp_path):
     f.write_text("[position.gftsmc]\nq = 4\n")
     with pytest.raises(ConfigError, match="odd"):
         load_gains_file(f, "position", "gftsmc")
+    f.write_text("[position]\ngftsmc = 3\n")
+    with pytest.raises(ConfigError, match=r"\[position\.gftsmc\] must be a table"):
+        load_gains_file(f, "position", "gftsmc")
+    f.write_text("[position.gftsmc\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_gains_file(f, "position", "gftsmc")
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_gains_file(tmp_path / "nope.toml", "position", "gftsmc")
     with pytest.raises(ConfigError, match="unknown attitude law 'lqr'"):
         make_attitude_law("lqr")
 

@@ -110,7 +110,10 @@ def load_gains_file(path: str | Path, kind: str, name: str) -> Any:
     unknown = sorted(set(section) - set(table))
     if unknown:
         raise ConfigError(f"{p}: unknown {kind} law [{kind}.{unknown[0]}] (known: {', '.join(table)})")
+    table_raw = section.get(name, {})
+    if not isinstance(table_raw, Mapping):
+        raise ConfigError(f"{p}: [{kind}.{name}] must be a table, got {type(table_raw).__name__}")
     try:
-        return _gains(entry, kind, name, section.get(name, {}))
+        return _gains(entry, kind, name, table_raw)
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
