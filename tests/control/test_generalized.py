@@ -57,8 +57,8 @@ def test_closed_loop_on_the_uam_model_converges_in_every_coordinate():
     xd = np.zeros(9)
     ref = GeneralizedReference(np.array([0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 0.0, 1.2, -1.2]), np.zeros(9), np.zeros(9))
     e0 = np.abs(xi - ref.xi)
-    dt = 0.005
-    for _ in range(300):  # 1.5 s
+    dt = 0.0075
+    for _ in range(200):  # 1.5 s
         st = _state(xi, xd)
         tau = law.update(st, ref, dt).tau
         xdd = np.linalg.solve(st.mass_matrix, tau - st.coriolis_force - st.gravity_force)
@@ -66,7 +66,7 @@ def test_closed_loop_on_the_uam_model_converges_in_every_coordinate():
         xi = xi + xd * dt
     e = np.abs(xi - ref.xi)
     assert np.all(e < 0.1 * e0)
-    assert law.status().updates == 300
+    assert law.status().updates == 200
 
 
 def test_torque_limits_and_saturation_count():
