@@ -67,7 +67,7 @@ def _convert(key: str, tp: Any, raw: Any, meta: Mapping[str, Any]) -> Any:
         if optional:
             return None
         raise ConfigError(f"{key}: a value is required")
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(raw, Mapping):
             raise ConfigError(f"{key}: expected a table, got {type(raw).__name__}")
         return load_section(tp, raw, prefix=key)
@@ -139,7 +139,7 @@ def describe(cls: type, prefix: str = "") -> list[tuple[str, str, str, str, str]
     for f in dataclasses.fields(cls):
         key = f"{prefix}.{f.name}" if prefix else f.name
         tp, _ = _strip_optional(hints[f.name])
-        if dataclasses.is_dataclass(tp):
+        if isinstance(tp, type) and dataclasses.is_dataclass(tp):
             rows.extend(describe(tp, key))
             continue
         m = f.metadata
