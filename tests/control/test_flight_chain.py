@@ -31,8 +31,10 @@ PX4_RATE = RateGains(p=(0.15, 0.15, 0.2), i=(0.2, 0.2, 0.1), d=(0.003, 0.003, 0.
 
 
 def fly(rigid_body, position_law: str, attitude_law: str, t_end: float = 26.0, wind_m_s2: float = 0.0,
-        noise: tuple[float, float] = (0.0, 0.0)):
-    """``noise``: σ of the position (m) and velocity (m/s) the position law sees (EKF-like)."""
+        noise: tuple[float, float] = (0.0, 0.0), arm=None, feedforward: bool = False):
+    """``noise``: σ of the position (m) and velocity (m/s) the position law sees (EKF-like).
+    ``arm(t) -> (accel_ned, torque_frd)``: a disturbance acting on the body; with ``feedforward``
+    the laws are told it (as the glue does from ``uamctl.model.feedforward``)."""
     rng = random.Random(7)
     mass = VEHICLE.total_mass_kg
     curve = ThrustCurve.from_vehicle(VEHICLE)
@@ -61,9 +63,10 @@ def fly(rigid_body, position_law: str, attitude_law: str, t_end: float = 26.0, w
             ref = traj.sample(t)
             pm = tuple(x + rng.gauss(0.0, noise[0]) for x in p) if noise[0] else tuple(p)
             vm = tuple(x + rng.gauss(0.0, noise[1]) for x in v) if noise[1] else tuple(v)
-            a_cmd = pos.update(TranslationalState(pm, vm), ref, 2 * dt).acceleration_ned_m_s2
+            d_acc, d_tq = arm(t) if (arm and feedforward) else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            a_cmd = pos.update(TranslationalState(pm, vm, d_acc), ref, 2 * dt).acceleration_ned_m_s2
             sp = acceleration_to_thrust(a_cmd, ref.yaw_rad, hover, curve, conv)
-            st = body.state()
+            st = body.state(d_tq)
             cmd = att.update(st, attitude_reference_from_setpoint(sp, ref.yaw_rate_rad_s), 2 * dt)
             rate_sp = rate.update(st, cmd, 2 * dt).body_rate_frd_rad_s
             t_norm = sp.thrust_norm
@@ -79,14 +82,16 @@ def fly(rigid_body, position_law: str, attitude_law: str, t_end: float = 26.0, w
         tn[2] = yaw_tq
         target_tq = [max(-1.0, min(1.0, tn[i])) * TORQUE_PER_UNIT[i] for i in range(3)]
         target_thrust = curve.newtons_from_normalized(t_norm)
+        arm_acc, arm_tq = arm(t) if arm else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         for _ in range(4):
             h = dt / 4
             for i in range(3):
                 torque[i] += h / 0.045 * (target_tq[i] - torque[i])
             thrust_n += h / 0.045 * (target_thrust - thrust_n)
-            body.step(tuple(torque), h)
+            body.step(tuple(torque[i] + arm_tq[i] for i in range(3)), h)
             f = quat_rotate(body.q, (0.0, 0.0, -thrust_n / mass))
-            acc = (f[0] + wind_m_s2 - 0.15 * v[0], f[1] - 0.15 * v[1], f[2] + G_M_S2 - 0.15 * v[2])
+            acc = (f[0] + wind_m_s2 + arm_acc[0] - 0.15 * v[0], f[1] + arm_acc[1] - 0.15 * v[1],
+                   f[2] + G_M_S2 + arm_acc[2] - 0.15 * v[2])
             for i in range(3):
                 p[i] += v[i] * h + 0.5 * acc[i] * h * h
                 v[i] += acc[i] * h
@@ -123,3 +128,18 @@ def test_product_chain_with_estimator_noise(rigid_body):
     rms = math.sqrt(sum(e * e for t, e in errs) / len(errs))
     assert rms < 0.015
     assert max(e for t, e in errs) < 0.04
+
+
+def _arm_swing(t):
+    """An arm swinging at 0.5 Hz under the body: reaction ±0.6 m/s² on x, ±0.3 N·m on pitch."""
+    w = math.pi
+    return (0.6 * math.sin(w * t), 0.0, 0.2 * math.sin(2 * w * t)), (0.05 * math.cos(w * t), 0.3 * math.sin(w * t), 0.0)
+
+
+def test_arm_feedforward_through_the_whole_chain(rigid_body):
+    without = fly(rigid_body, "gftsmc", "iohtc", arm=_arm_swing, feedforward=False)
+    with_ff = fly(rigid_body, "gftsmc", "iohtc", arm=_arm_swing, feedforward=True)
+    rms = [math.sqrt(sum(e * e for t, e in errs) / len(errs)) for errs in (without, with_ff)]
+    # measured: rms 12 mm without, 1.4 mm with the feed-forward (worst 23 mm → 4 mm)
+    assert rms[1] < 0.2 * rms[0]
+    assert max(e for t, e in with_ff) < 0.01
