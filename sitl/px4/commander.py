@@ -14,6 +14,14 @@ px4-reference §1, §2, §4 (the spec). Time is passed in; nothing here reads a 
   COM_SPOOLUP_TIME + COM_DISARM_PRFLT after arming.
 - Failsafes (``failsafe.py``): evaluated every cycle while armed; the effective nav_state is the
   intended one unless a failsafe action overrides it.
+- Stick override (COM_RC_OVERRIDE, COM_RC_STICK_OV): a roll, pitch or yaw stick *deflection*
+  beyond the threshold counts as pilot takeover (PX4 compares stick movement between samples;
+  a held deflection is how a pilot takes over, and is what this reproduces).
+
+Not emulated: calibration, battery failsafe actions (COM_LOW_BAT_ACT), geofence, missions,
+onboard-computer loss warning (COM_OBC_LOSS_T), kill switch. STATUSTEXTs are PX4's where
+px4-reference quotes them; the failsafe notice ("Failsafe activated: <cause>, switching to
+<mode>") is this SITL's wording (PX4 sends an event whose text differs between versions).
 """
 
 from __future__ import annotations
@@ -31,7 +39,6 @@ from sitl.px4.failsafe import (
     resolve,
 )
 from sitl.px4.health_checks import (
-    AUTO_MODES,
     MANUAL_MODES,
     NAV_STATE_NAMES,
     ControlMode,
@@ -565,10 +572,6 @@ class Commander:
                 self._evaluate(now_s)
                 return MavResult.ACCEPTED, [(Severity.CRITICAL, "Flight termination active")]
         return MavResult.ACCEPTED, []
-
-    @property
-    def in_auto_mode(self) -> bool:
-        return self.nav_state in AUTO_MODES
 
 
 def _global_to_local(lat: float, lon: float, ref_lat: float, ref_lon: float) -> tuple[float, float]:

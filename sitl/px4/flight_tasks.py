@@ -26,6 +26,7 @@ RTL always climbs (no RTL_MIN_DIST cone).
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -72,16 +73,18 @@ class TaskEvent(IntEnum):
     TAKEOFF_DONE = 1
 
 
-class FlightTask:
+class FlightTask(ABC):
+    """One mode's setpoint generator; ``event`` reports a completion (takeoff done) to the glue."""
+
     def __init__(self, params: ParamStore) -> None:
         self.p = params
         self.event = TaskEvent.NONE
 
-    def activate(self, ctx: TaskContext, hold_point: V3 | None = None) -> None:  # pragma: no cover - interface
-        pass
+    @abstractmethod
+    def activate(self, ctx: TaskContext, hold_point: V3 | None = None) -> None: ...
 
-    def update(self, ctx: TaskContext, dt_s: float) -> Setpoint:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def update(self, ctx: TaskContext, dt_s: float) -> Setpoint: ...
 
 
 def _stopping_point(ctx: TaskContext, p: ParamStore) -> V3:

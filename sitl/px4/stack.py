@@ -59,7 +59,7 @@ from sitl.px4.mathlib import (
     q_yaw,
 )
 from sitl.px4.params import ParamStore
-from sitl.px4.position_control import G, PositionControl, PositionGains, thrust_to_attitude
+from sitl.px4.position_control import PositionControl, PositionGains, thrust_to_attitude
 from sitl.px4.rate_control import RateControl, RateGains
 from sitl.px4.takeoff_handling import TakeoffHandling, TakeoffState, want_takeoff
 from sitl.types import ActuatorOutputs, BatteryState, EstimatorOutput, ImuSample
@@ -594,7 +594,5 @@ class Px4Stack:
         return self._alloc
 
     def hover_thrust(self) -> float:
+        """Hover thrust the position controller uses now (MPC_THR_HOVER or the estimate)."""
         return self._hover()
-
-    def gravity(self) -> float:
-        return G
