@@ -2,6 +2,9 @@
 
 Prints one JSON object per line: {"case", "metric", "value", "unit"}.
 
+Wall-clock and thread-CPU time are both reported: on the shared 2-core machine the wall p99 is
+dominated by preemption; the CPU p50 is the stack's own cost and is what the budget ratio uses.
+
 Cases (synthetic sensor input, the vehicle airborne, armed):
 - ``px4_update_rates``: OFFBOARD body rates — rate controller, allocator, commander, land detector;
 - ``px4_update_position``: Hold at the hold point — plus flight task, position control and
@@ -43,20 +46,24 @@ def _estimate(t: float, z: float) -> EstimatorOutput:
                            np.zeros(3), True, True, True, True, True, -z, 47.4, 8.5, 488.0)
 
 
-def _run(mode: str, n: int) -> np.ndarray:
+def _run(mode: str, n: int) -> tuple[np.ndarray, np.ndarray]:
     vehicle = load_vehicle()
     params = ParamStore()
     stack = Px4Stack(params, vehicle)
     battery = BatteryState(0.0, 16.0, 10.0, 0.9, 100.0)
     rng = np.random.default_rng(0)
     t = 0.0
+    cpu: list[float] = []
 
     def tick(z: float) -> float:
         nonlocal t
         imu = ImuSample(t, np.zeros(3), rng.normal(0.0, 0.01, 3))
+        est = _estimate(t, z)
+        c0 = time.thread_time_ns()
         start = time.perf_counter_ns()
-        stack.update(t, imu, _estimate(t, z), battery)
+        stack.update(t, imu, est, battery)
         elapsed = time.perf_counter_ns() - start
+        cpu.append((time.thread_time_ns() - c0) / 1000.0)
         t += DT
         return elapsed / 1000.0
 
@@ -74,7 +81,7 @@ def _run(mode: str, n: int) -> np.ndarray:
                 stack.on_offboard_setpoint(o, RatesSetpoint(t, np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.0, -0.5])), t)
             out.append(tick(-5.0))
         assert stack.status().nav_state == 14
-        return np.array(out)
+        return np.array(out), np.array(cpu[-n:])
     for _ in range(50):
         tick(0.0)
     stack.handle_command(VehicleCommand(22), t)          # AUTO_TAKEOFF (the estimate never climbs)
@@ -85,13 +92,13 @@ def _run(mode: str, n: int) -> np.ndarray:
         out = [tick(0.0) for _ in range(n)]
         st = stack.status()
         assert st.nav_state == 17 and st.armed and stack.takeoff_state == 4, st
-        return np.array(out)
+        return np.array(out), np.array(cpu[-n:])
     for _ in range(250):                                 # the estimate "arrives" at the target: Hold
         tick(-2.5)
     out = [tick(-2.5) for _ in range(n)]
     st = stack.status()
     assert st.nav_state == 4 and st.armed, st
-    return np.array(out)
+    return np.array(out), np.array(cpu[-n:])
 
 
 def _rate_law_numpy(n: int) -> float:
@@ -129,9 +136,12 @@ def main() -> int:
     args = ap.parse_args()
     results = {}
     for mode in ("rates", "position", "position_saturated"):
-        us = _run(mode, args.calls)
+        us, cpu_us = _run(mode, args.calls)
         case = f"px4_update_{mode}"
-        results[mode] = float(np.median(us))
+        results[mode] = float(np.median(cpu_us))
+        emit(case, "cpu_us_per_call_p50", np.median(cpu_us), "us")
+        emit(case, "cpu_us_per_call_p99", np.percentile(cpu_us, 99), "us")
+        emit(case, "cpu_us_per_call_mean", cpu_us.mean(), "us")
         emit(case, "us_per_call_p50", np.median(us), "us")
         emit(case, "us_per_call_p99", np.percentile(us, 99), "us")
         emit(case, "us_per_call_mean", us.mean(), "us")
