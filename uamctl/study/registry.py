@@ -7,7 +7,11 @@ import importlib
 from uamctl.study.base import Study
 
 # name -> "module:Class"
-STUDIES: dict[str, str] = {}
+STUDIES: dict[str, str] = {
+    "seed002-arm": "uamctl.study.arm_seed002:Seed002Arm",
+    "seed003-arm": "uamctl.study.arm_seed003:Seed003Arm",
+    "seed004-arm": "uamctl.study.arm_seed004:Seed004Arm",
+}
 
 
 def study_names() -> list[str]:

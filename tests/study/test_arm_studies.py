@@ -1,0 +1,124 @@
+"""The arm studies (seeds 002-004) at reduced length, and the fixed-base MuJoCo arm they run on."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from uamctl.control.arm.gain_validation import validate_smc_gains
+from uamctl.model.arm_plant import ServoArm
+from uamctl.model.kinematics import ArmGeometry
+from uamctl.model.vehicle import load_vehicle
+from uamctl.study.arm_common import MujocoArm
+from uamctl.study.arm_seed002 import arm_rating
+from uamctl.study.base import StudyContext
+from uamctl.study.paper import SEED002_TABLE2, SEED003_TABLE3
+from uamctl.study.registry import get_study
+from uamctl.study.report import write_report
+
+VEHICLE = load_vehicle()
+ARM = ServoArm.from_vehicle(VEHICLE)
+
+
+@pytest.mark.parametrize(("payload_kg", "scale"), [(0.0, 1.0), (0.1, 1.0), (0.0, 1.4), (0.12, 0.6)])
+def test_mujoco_arm_holds_still_under_the_models_gravity_torque(payload_kg, scale):
+    """MuJoCo's own dynamics vs the closed-form model: the model's static torque for the scaled,
+    loaded arm holds the MuJoCo arm still (payload merged at the TCP, masses scaled)."""
+    model = ARM.scaled(scale).with_payload(payload_kg)
+    plant = MujocoArm(VEHICLE, mass_scale=scale, payload_kg=payload_kg)
+    q = np.array([0.4, 1.2, -0.7])
+    plant.reset(q)
+    u = model.dynamics.gravity_vector(q)
+    for _ in range(40):
+        plant.advance(u, np.zeros(3), 0.005)
+    assert np.abs(plant.q - q).max() < 2e-4  # rad after 0.2 s
+    # and a 10 % wrong torque does move it (the test can fail)
+    plant.reset(q)
+    for _ in range(40):
+        plant.advance(0.9 * u, np.zeros(3), 0.005)
+    assert np.abs(plant.q - q).max() > 1e-3
+
+
+def test_mujoco_arm_matches_the_model_acceleration():
+    plant = MujocoArm(VEHICLE)
+    q = np.array([0.2, 0.9, -0.4])
+    plant.reset(q)
+    u = np.array([0.1, -0.2, 0.15])
+    import mujoco
+
+    qd = np.array([0.5, -0.3, 0.8])
+    plant.data.qvel[plant._dadr] = qd
+    plant.data.ctrl[plant._act] = u / plant.torque_per_volt_nm_v
+    mujoco.mj_forward(plant.model, plant.data)  # MuJoCo's forward dynamics at (q, q̇, u)
+    a_mj = plant.data.qacc[plant._dadr]
+    # ≈ 0.5 rad/s² residual on joint 1 at speed: the MJCF's gripper jaw is a slide joint with its own
+    # armature that the closed-form model lumps into the last link; a sign or unit error is ~30 rad/s².
+    np.testing.assert_allclose(a_mj, ARM.acceleration(q, qd, u), rtol=0.02, atol=1.0)
+
+
+def test_rating_closed_form():
+    geom = ArmGeometry.from_vehicle(VEHICLE)
+    rated, reach, amp = arm_rating(ARM, geom)
+    assert reach == pytest.approx(0.14 + 0.12 + 0.06)
+    own = ARM.dynamics.gravity_vector(np.array([0.0, math.pi / 2, 0.0]))[1]
+    assert rated == pytest.approx((0.7 - own) / (9.80665 * reach))
+    assert amp == pytest.approx(5.0 / 19.6133 * rated * 9.80665 * reach)
+
+
+def _check_result(r, out_dir):
+    assert r.tables and all(t.rows for t in r.tables)
+    assert r.figures and all(p.exists() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in r.figures)
+    assert not r.non_finite()
+    for cond, laws in r.metrics.items():
+        for law, ms in laws.items():
+            for metric, v in ms.items():
+                assert math.isfinite(v) or (v == math.inf and metric.startswith("convergence_time")) or \
+                    (v == math.inf and cond == "paper_uncertain"), f"{cond}.{law}.{metric} = {v}"
+    report = write_report([r], out_dir)
+    payload = json.loads((out_dir / "results.json").read_text())
+    assert set(payload) == {r.name}
+    assert "How ours compares" in report.read_text()
+
+
+@pytest.fixture(scope="module")
+def short_ctx(tmp_path_factory):
+    return StudyContext(out_dir=tmp_path_factory.mktemp("arm_studies"), duration_scale=0.05)
+
+
+def test_seed002_short(short_ctx):
+    r = get_study("seed002-arm").run(short_ctx)
+    _check_result(r, short_ctx.out_dir)
+    head = r.tables[0]
+    paper_rows = {row[1]: row for row in head.rows if str(row[0]).startswith("paper")}
+    assert paper_rows["ntsmc"][2:5] == (SEED002_TABLE2["ntsmc"]["rms"][0], SEED002_TABLE2["ntsmc"]["iae"][0],
+                                        SEED002_TABLE2["ntsmc"]["itae"][0])
+    assert len(r.metrics) == 13 and set(r.metrics["omega_1"]) == {"ntsmc", "ctc", "pid", "ntsmc(ζ=100)"}
+    for law in ("ntsmc", "ctc", "pid"):
+        assert {f"{k}_joint{j}" for k in ("rms", "iae", "itae") for j in (1, 2, 3)} <= set(r.metrics["omega_0"][law])
+
+
+def test_seed003_short(short_ctx):
+    r = get_study("seed003-arm").run(short_ctx)
+    _check_result(r, short_ctx.out_dir)
+    # the gain-validation table is validate_smc_gains itself, with the paper's Table 3 beside it
+    val = r.tables[1]
+    assert [row[-3:] for row in val.rows] == [p[1:] for p in SEED003_TABLE3]
+    from uamctl.references.lspb import Lspb
+    t = np.arange(0.0, 4.5, 0.005)
+    q, qd, qdd = Lspb(np.zeros(3), [math.pi / 3, math.pi / 2, math.pi / 4], 4.0).sample(t)
+    direct = validate_smc_gains(ARM, t, q, qd, qdd, 10.0, 0.1)
+    for row, j in zip(val.rows[:3], direct.joints, strict=True):
+        assert row[1] == pytest.approx(j.tau0_nm) and row[2] == pytest.approx(j.v0_v)
+    chat = r.metrics["chattering"]
+    assert all(chat[k]["velocity_error_rms_joint1"] > 0 for k in chat if not k.endswith("true velocity"))
+    assert all(chat[k]["velocity_error_rms_joint1"] == 0 for k in chat if k.endswith("true velocity"))
+
+
+def test_seed004_short(short_ctx):
+    r = get_study("seed004-arm").run(short_ctx)
+    _check_result(r, short_ctx.out_dir)
+    assert set(r.metrics) == {"noise", "noise_kf_position", "noise_free"}
+    assert set(r.metrics["noise"]) == {"abstgsmc", "ansmc", "pid"}
+    head = r.tables[0]
+    assert [row[1] for row in head.rows] == [1.5, 3.0, math.inf]

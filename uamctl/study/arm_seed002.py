@@ -1,0 +1,174 @@
+"""``seed002-arm``: NTSMC vs PID vs CTC with seed 002's gains on our arm (control-spec §4).
+
+Seed 002 runs a 7-DOF mobile manipulator (links of 5 kg, 2 kg rated payload) through a
+pick-and-place, with a sinusoidal disturbance ``[5 cos ω_d t, 5 sin ω_d t, 5 cos ω_d t]`` N,
+ω_d in 0-2 rad/s, an unknown payload of 0-2.5 kg and a structure (model) uncertainty of
+−40 … +40 %, and reports RMS, IAE and ITAE of the task-space error per axis (Table 2).
+
+Ours: the same three laws with the paper's gains, on the SITL's MuJoCo arm (body fixed, see
+:mod:`uamctl.study.arm_common`), the laws' model being the nominal closed-form arm. Joint
+space, 5 ms sampling, a pick-and-place of 10 s (out in 4 s, hold 1 s, back in 4 s, hold 1 s).
+Scaling to our arm's rating (the XL430 e-Manual gives stall torque only, 1.4 N·m at 11.1 V):
+
+* **rated payload** — the mass at the TCP that, held at full horizontal reach, loads the shoulder
+  to half the stall torque together with the arm's own weight (a usual servo-sizing rule);
+* **payload sweep** — the paper's 0-2.5 kg over its 2 kg rating, i.e. 0-125 % of our rating;
+* **disturbance** — the paper's 5 N is 25.5 % of its rated payload's weight; ours is the same
+  fraction of our rated payload's weight times the full reach, as a joint torque on every joint
+  in the paper's ``[cos, sin, cos]`` pattern;
+* **model error** — every arm body's mass and inertia in MuJoCo scaled by 0.6 … 1.4 (the law's
+  model stays nominal).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from uamctl.analysis.metrics import iae, itae, rms, saturation_time
+from uamctl.control.arm.registry import make_arm_law
+from uamctl.model.arm_plant import ServoArm
+from uamctl.model.kinematics import ArmGeometry
+from uamctl.model.vehicle import load_vehicle
+from uamctl.study.arm_common import MujocoArm, out_and_back, plot_traces, run_arm
+from uamctl.study.base import StudyContext, StudyResult, Table
+from uamctl.study.paper import SEED002_TABLE2
+
+G = 9.80665
+PAPER_DIST_N = 5.0
+PAPER_RATED_KG = 2.0
+PAPER_PAYLOADS_KG = (0.5, 1.0, 2.0, 2.5)
+OMEGAS = (0.0, 0.5, 1.0, 2.0)
+MODEL_ERRORS = (-0.4, -0.2, 0.2, 0.4)
+NOMINAL_OMEGA = 1.0
+LAWS = {"ntsmc": {}, "ctc": {}, "pid": {}}
+EXTRA = {"ntsmc(ζ=100)": ("ntsmc", {"zeta": 100.0})}  # the ζ an unknown payload needs (measured)
+Q_FINAL = np.array([math.pi / 2, math.pi / 2, -math.pi / 2])
+
+
+def arm_rating(arm: ServoArm, geometry: ArmGeometry) -> tuple[float, float, float]:
+    """(rated payload kg, full reach m, disturbance amplitude N·m) — see the module docstring."""
+    reach = float(np.sum(geometry.link_lengths_m[1:]) + geometry.tcp_link_m[2] - geometry.link_lengths_m[-1])
+    own = float(arm.dynamics.gravity_vector(np.array([0.0, math.pi / 2, 0.0]))[1])
+    rated = (0.5 * float(arm.torque_limit_nm[1]) - own) / (G * reach)
+    amplitude = PAPER_DIST_N / (PAPER_RATED_KG * G) * rated * G * reach
+    return rated, reach, amplitude
+
+
+class Seed002Arm:
+    name = "seed002-arm"
+    title = "Seed 002: NTSMC vs CTC vs PID on the arm, disturbance / payload / model-error sweeps"
+
+    def run(self, ctx: StudyContext) -> StudyResult:
+        t_start = time.perf_counter()
+        vehicle = load_vehicle()
+        model = ServoArm.from_vehicle(vehicle)
+        geometry = ArmGeometry.from_vehicle(vehicle)
+        rated, reach, amp = arm_rating(model, geometry)
+        duration = 10.0 * ctx.duration_scale
+        ref = out_and_back(np.zeros(3), Q_FINAL, 4.0, 1.0)
+        res = StudyResult(self.name, self.title,
+                          "seed 002 (NTSMC, 7-DOF mobile manipulator, simulation): Table 2, RMS/IAE/ITAE of the "
+                          "task-space error per axis; NTSMC ≪ CTC < PID")
+
+        def dist(omega: float):
+            def d(t: float) -> np.ndarray:
+                c, s = math.cos(omega * t), math.sin(omega * t)
+                return amp * np.array([c, s, c])
+            return d
+
+        conditions: dict[str, tuple[float, float, float]] = {}  # name -> (omega, payload kg, model error)
+        for w in OMEGAS:
+            conditions[f"omega_{w:g}"] = (w, 0.0, 0.0)
+        for p in PAPER_PAYLOADS_KG:
+            conditions[f"payload_{p:g}kg_equiv"] = (NOMINAL_OMEGA, p / PAPER_RATED_KG * rated, 0.0)
+        for m in MODEL_ERRORS:
+            conditions[f"model_error_{m * 100:+.0f}%"] = (NOMINAL_OMEGA, 0.0, m)
+        conditions["paper_uncertain"] = (2.0, rated, 0.4)
+
+        laws = {k: (k, g) for k, g in LAWS.items()} | EXTRA
+        traces: dict[str, dict] = {}
+        for cond, (w, payload, err) in conditions.items():
+            plant = MujocoArm(vehicle, mass_scale=1.0 + err, payload_kg=payload)
+            traces[cond] = {}
+            for label, (law_name, gains) in laws.items():
+                tr = run_arm(make_arm_law(law_name, model, gains), plant, ref, duration, disturbance=dist(w))
+                traces[cond][label] = tr
+                if not tr.finite:
+                    res.notes.append(f"{cond}/{label}: the MuJoCo state went non-finite at t = {tr.t_s[-1]:.2f} s")
+                    for metric in ("rms", "iae", "itae"):
+                        for j in range(3):
+                            res.put(cond, label, f"{metric}_joint{j + 1}", math.inf)
+                    continue
+                r, a, it = rms(tr.error_rad), iae(tr.t_s, tr.error_rad), itae(tr.t_s, tr.error_rad)
+                for j in range(3):
+                    res.put(cond, label, f"rms_joint{j + 1}", r[j])
+                    res.put(cond, label, f"iae_joint{j + 1}", a[j])
+                    res.put(cond, label, f"itae_joint{j + 1}", it[j])
+                res.put(cond, label, "rms_mean", float(np.mean(r)))
+                res.put(cond, label, "max_abs_error", float(np.abs(tr.error_rad).max()))
+                res.put(cond, label, "peak_input_v", float(np.abs(tr.voltage_v).max()))
+                res.put(cond, label, "saturation_time_s", saturation_time(tr.t_s, tr.saturated.any(axis=1)))
+
+        # Headline: Table 2 layout, the paper's rows beside ours (nominal-disturbed and the uncertain corner).
+        cols = ("source", "law", "RMS 1", "IAE 1", "ITAE 1", "RMS 2", "IAE 2", "ITAE 2", "RMS 3", "IAE 3", "ITAE 3")
+        rows: list[tuple[object, ...]] = []
+        for law in ("pid", "ctc", "ntsmc"):
+            p = SEED002_TABLE2[law]
+            rows.append(("paper (x, y, z; m)", law, *[v for j in range(3) for v in (p["rms"][j], p["iae"][j], p["itae"][j])]))
+        for cond in ("omega_1", "paper_uncertain"):
+            for law in ("pid", "ctc", "ntsmc", "ntsmc(ζ=100)"):
+                m = res.metrics[cond][law]
+                rows.append((f"ours {cond} (joints; rad)", law,
+                             *[m[f"{k}_joint{j + 1}"] for j in range(3) for k in ("rms", "iae", "itae")]))
+        res.tables.append(Table(
+            "Seed 002 Table 2 beside ours", cols, tuple(rows),
+            f"Ours: MuJoCo arm, 5 ms, {duration:g} s pick-and-place, joint errors in rad. omega_1 = disturbance "
+            f"{amp:.4f} N·m at ω_d = 1 rad/s, nominal plant; paper_uncertain = ω_d = 2 rad/s, rated payload "
+            f"({rated * 1000:.0f} g, the paper's 2 kg) unknown to the law, plant links +40 %. The paper's numbers are "
+            "task-space metres over a much longer run (its ITAE/IAE ≈ 450 s implies a run of the order of 900 s): "
+            "compare rankings and ratios, not magnitudes."))
+        sweep_rows = tuple(
+            (cond, f"{w:g}", f"{payload * 1000:.0f}", f"{err * 100:+.0f}",
+             *[res.metrics[cond][law]["rms_mean"] for law in laws])
+            for cond, (w, payload, err) in conditions.items())
+        res.tables.append(Table(
+            "RMS tracking error (mean of the 3 joints, rad) over seed 002's sweeps",
+            ("condition", "ω_d (rad/s)", "payload (g)", "model error (%)", *laws), sweep_rows,
+            "payload g = the paper's kg scaled by our rating; model error = MuJoCo link mass/inertia scale − 1."))
+        res.tables.append(Table(
+            "Scaling to our arm (XL430-W250 at 11.1 V, stall 1.4 N·m)",
+            ("quantity", "paper", "ours"),
+            (("rated payload", "2 kg", f"{rated * 1000:.1f} g (½ stall at the shoulder at {reach:.2f} m reach)"),
+             ("payload sweep", "0-2.5 kg", f"0-{1.25 * rated * 1000:.0f} g"),
+             ("disturbance amplitude", "5 N (25.5 % of rated payload weight)", f"{amp:.4f} N·m per joint"),
+             ("model uncertainty", "−40 … +40 %", "MuJoCo arm mass/inertia × 0.6 … 1.4"),
+             ("plant", "7-DOF mobile manipulator, task space", "3-DOF XL430 arm (SITL MuJoCo), joint space"))))
+
+        ranks = {c: sorted(("ntsmc", "ctc", "pid"), key=lambda k: res.metrics[c][k]["rms_mean"]) for c in conditions}
+        paper_order = ["ntsmc", "ctc", "pid"]
+        agree = [c for c, r in ranks.items() if r == paper_order]
+        res.notes.append(f"Ranking NTSMC < CTC < PID (the paper's) holds in {len(agree)} of {len(conditions)} conditions "
+                         f"({', '.join(agree) or 'none'}); elsewhere: "
+                         + "; ".join(f"{c}: {' < '.join(r)}" for c, r in ranks.items() if r != paper_order) + ".")
+        nt, nt100 = res.metrics["paper_uncertain"]["ntsmc"], res.metrics["paper_uncertain"]["ntsmc(ζ=100)"]
+        res.notes.append(f"With the paper's ζ = 15 rad/s² NTSMC loses the trajectory once the unknown payload and heavier "
+                         f"links are on (paper_uncertain: RMS {nt['rms_mean']:.3g} rad, max error {nt['max_abs_error']:.3g} rad): "
+                         f"ζ is an acceleration, and through this arm's inertia 15 rad/s² is ≈ 0.1 N·m, less than the "
+                         f"unmodelled gravity torque. ζ = 100 recovers it (RMS {nt100['rms_mean']:.3g} rad). Seed 002's links "
+                         "are 5 kg, so its ζ there is a far larger torque.")
+        c1 = res.metrics["omega_1"]
+        res.notes.append(f"CTC does worse than on the paper's plant (omega_1 RMS {c1['ctc']['rms_mean']:.3g} vs PID "
+                         f"{c1['pid']['rms_mean']:.3g} rad): our links weigh ≈ 0.09 kg and the reflected rotor inertia "
+                         "(J n² = 0.004 kg·m²) dominates M, so the disturbance torque is a large acceleration that CTC's "
+                         "K2 = 6.32 s⁻² answers with a large error, while the paper's PID KP = 6.5 N·m/rad is very stiff "
+                         "for this arm. The gains were chosen for the paper's plant; none were retuned here.")
+        if ctx.make_figures:
+            for cond in ("omega_1", "paper_uncertain"):
+                res.figures.append(plot_traces(ctx.out_dir / f"{self.name}_{cond}.png", f"seed 002 on our arm: {cond}",
+                                               {k: traces[cond][k] for k in ("ntsmc", "ctc", "pid")}))
+        res.notes.append(f"Plant: SITL MuJoCo arm (body fixed, contacts off, 1 ms physics, 5 ms control), "
+                         f"{len(conditions)} conditions × {len(laws)} laws in {time.perf_counter() - t_start:.1f} s.")
+        return res

@@ -1,0 +1,152 @@
+"""``seed004-arm``: adaptive barrier super-twisting global SMC vs adaptive nonlinear SMC vs PID.
+
+Seed 004 (a Stewart platform in simulation) adds Gaussian measurement noise of variance 0.0005
+at a 5 ms sampling time and reports the time for the tracking error to reach zero: < 1.5 s for
+its law, 3 s for the ANSMC, never for PID.
+
+Ours, on the SITL's MuJoCo arm (body fixed; the laws' model is the nominal closed-form arm):
+each joint tracks a sinusoid ``q_d = c + a sin(ω t)`` from rest at ``q_d(0) + 0.1 rad`` (an
+initial error to converge from; the paper's trajectory is for its platform), 10 s, noise
+``N(0, 0.0005)`` rad² on every measured position (σ = 0.0224 rad = 1.28°), velocity from the
+Kalman filter told that variance (:class:`uamctl.estimation.kalman.KalmanVelocity`, its default
+process noise), and also noise-free with true velocity. Laws: ``abstgsmc`` and ``ansmc`` with
+their default gains (per-unit-inertia, set for this arm; the paper's GA-tuned gains are for its
+platform), PID with seed 002's gains. The comparison uses no disturbance beyond the noise, as
+the paper's simulation.
+
+**Convergence** — :func:`uamctl.analysis.metrics.convergence_time` of the *true* error with a
+band of 0.02 rad (≈ one noise σ: a law fed 1.3° noise cannot be asked to hold the error far
+below it), the slowest joint; also the 0.01 rad band. ``inf`` = never settles in the run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from uamctl.analysis.metrics import convergence_time, iadu, iae, rms
+from uamctl.control.arm.registry import make_arm_law
+from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
+from uamctl.model.arm_plant import ServoArm
+from uamctl.model.vehicle import load_vehicle
+from uamctl.study.arm_common import MujocoArm, plot_traces, run_arm
+from uamctl.study.base import StudyContext, StudyResult, Table
+from uamctl.study.paper import SEED004_CONVERGENCE_S
+
+NOISE_VAR_RAD2 = 0.0005
+BAND_RAD = 0.02
+BAND_TIGHT_RAD = 0.01
+CENTRE = np.array([0.0, 0.8, -0.8])
+AMPLITUDE = np.array([0.5, 0.4, 0.4])
+OMEGA = np.array([1.0, 1.2, 0.8])
+INITIAL_OFFSET_RAD = 0.1
+LAWS = ("abstgsmc", "ansmc", "pid")
+CT = "convergence_time_s"
+
+
+def sinusoid(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s, c = np.sin(OMEGA * t), np.cos(OMEGA * t)
+    return CENTRE + AMPLITUDE * s, AMPLITUDE * OMEGA * c, -AMPLITUDE * OMEGA**2 * s
+
+
+def _noise(rng: np.random.Generator, sigma: float):  # noqa: ANN202 - a closure over the run's generator
+    def measure(q: np.ndarray) -> np.ndarray:
+        return q + rng.normal(0.0, sigma, q.shape)
+    return measure
+
+
+class Seed004Arm:
+    name = "seed004-arm"
+    title = "Seed 004: ABSTGSMC vs ANSMC vs PID with Gaussian measurement noise (variance 0.0005, 5 ms)"
+
+    def run(self, ctx: StudyContext) -> StudyResult:
+        t_start = time.perf_counter()
+        vehicle = load_vehicle()
+        model = ServoArm.from_vehicle(vehicle)
+        plant = MujocoArm(vehicle)
+        duration = 10.0 * ctx.duration_scale
+        q0 = sinusoid(0.0)[0] + INITIAL_OFFSET_RAD
+        res = StudyResult(self.name, self.title,
+                          "seed 004 (Stewart platform, simulation with measurement noise variance 0.0005 at 5 ms): "
+                          "tracking error to zero in < 1.5 s (proposed), 3 s (ANSMC), never (PID)")
+        traces = {}
+        sigma = math.sqrt(NOISE_VAR_RAD2)
+        for cond in ("noise", "noise_kf_position", "noise_free"):
+            traces[cond] = {}
+            for law in LAWS:
+                if cond != "noise_free":
+                    measure = _noise(np.random.default_rng(ctx.seed), sigma)
+                    est = KalmanVelocity(3, KalmanOptions(measurement_var=NOISE_VAR_RAD2))
+                else:
+                    measure, est = None, None  # type: ignore[assignment]
+                tr = run_arm(make_arm_law(law, model), plant, sinusoid, duration, q0_rad=q0, measure=measure, estimator=est,
+                             filtered_position=cond == "noise_kf_position")
+                traces[cond][law] = tr
+                ct = np.atleast_1d(convergence_time(tr.t_s, tr.error_rad, BAND_RAD))
+                ct2 = np.atleast_1d(convergence_time(tr.t_s, tr.error_rad, BAND_TIGHT_RAD))
+                r, a, du = rms(tr.error_rad), iae(tr.t_s, tr.error_rad), iadu(tr.t_s, tr.torque_nm)
+                for j in range(3):
+                    res.put(cond, law, f"convergence_time_s_joint{j + 1}", ct[j])
+                    res.put(cond, law, f"rms_joint{j + 1}", r[j])
+                    res.put(cond, law, f"iae_joint{j + 1}", a[j])
+                    res.put(cond, law, f"iadu_joint{j + 1}", du[j])
+                res.put(cond, law, "convergence_time_s", float(np.max(ct)))
+                res.put(cond, law, "convergence_time_s_band_0.01", float(np.max(ct2)))
+                half = tr.t_s >= tr.t_s[-1] / 2
+                res.put(cond, law, "steady_rms_second_half", float(np.sqrt(np.mean(tr.error_rad[half] ** 2))))
+        rows = []
+        for law in LAWS:
+            n, k, f = (res.metrics[c][law] for c in ("noise", "noise_kf_position", "noise_free"))
+            rows.append((law, SEED004_CONVERGENCE_S[law], n[CT], k[CT], k["convergence_time_s_band_0.01"], f[CT],
+                         n["steady_rms_second_half"], k["steady_rms_second_half"],
+                         float(sum(k[f"iadu_joint{j}"] for j in (1, 2, 3)))))
+        res.tables.append(Table(
+            "Time to converge: the paper's beside ours",
+            ("law", "paper (s)", "ours: raw noisy q (s)", "ours: KF q (s)", f"ours: KF q, band {BAND_TIGHT_RAD} (s)",
+             "ours: noise-free (s)", "RMS e 2nd half, raw q (rad)", "RMS e 2nd half, KF q (rad)", "IADU Σ, KF q (N·m)"),
+            tuple(rows),
+            f"MuJoCo arm, 5 ms, {duration:g} s, sinusoids from a {INITIAL_OFFSET_RAD} rad initial error; band {BAND_RAD} rad "
+            "unless stated. 'raw noisy q': the law sees the noisy position and the KF velocity; 'KF q': it sees the "
+            "Kalman filter's position and velocity. Convergence = the "
+            "slowest joint's last exit from the band (metrics.convergence_time on the true error); ∞ = not settled "
+            "by the end. Paper: 'the tracking error reached zero' (no band stated; the paper's 'never' for PID)."))
+        res.tables.append(Table(
+            "Per joint, with noise",
+            ("law", *[f"t_conv {j} (s)" for j in (1, 2, 3)], *[f"RMS {j} (rad)" for j in (1, 2, 3)],
+             *[f"IADU {j} (N·m)" for j in (1, 2, 3)]),
+            tuple((law, *[res.metrics["noise"][law][f"{k}_joint{j}"] for k in ("convergence_time_s", "rms", "iadu")
+                          for j in (1, 2, 3)]) for law in LAWS)))
+        for cond in ("noise", "noise_kf_position", "noise_free"):
+            n = res.metrics[cond]
+            order = sorted(LAWS, key=lambda k: n[k][CT])
+            res.notes.append(f"{cond}: convergence into {BAND_RAD} rad " + ", ".join(f"{k} {n[k][CT]:.3g} s" for k in order)
+                             + " (the paper: abstgsmc < 1.5 s, ansmc 3 s, pid never).")
+        raw = res.metrics["noise"]
+        if all(math.isinf(raw[k][CT]) for k in LAWS):
+            res.notes.append(f"Fed the raw noisy position (σ = {math.sqrt(NOISE_VAR_RAD2):.4f} rad) no law holds the true "
+                             f"error inside {BAND_RAD} rad: the laws' bandwidth (λ = 15 s⁻¹, KP = 6.5 N·m/rad on a "
+                             "0.004-0.013 kg·m² inertia) passes the noise into the arm's motion (second-half RMS "
+                             + ", ".join(f"{k} {raw[k]['steady_rms_second_half']:.3g}" for k in LAWS) + " rad); giving the law the "
+                             "Kalman filter's position instead lags (RMS " + ", ".join(
+                                 f"{k} {res.metrics['noise_kf_position'][k]['steady_rms_second_half']:.3g}" for k in LAWS)
+                             + " rad). The paper does not say which signal or unit its noise is on (a Stewart platform's "
+                             "leg lengths or pose); on our radian joints the same variance is 1.3° of noise, about the "
+                             "size of the errors being judged, so its convergence claim does not reproduce here.")
+        free = res.metrics["noise_free"]
+        res.notes.append(f"Noise-free, PID (seed 002's gains, stiff for this light arm, its integral takes gravity) "
+                         f"converges in {free['pid'][CT]:.3g} s where the paper's PID never did; ANSMC "
+                         f"({free['ansmc'][CT]:.3g} s) is not slower than ABSTGSMC ({free['abstgsmc'][CT]:.3g} s) on our arm: "
+                         "the global surface removes the reaching phase but its decaying term s(0)e^(−κt), κ = 4 s⁻¹, "
+                         "also holds the error back while it decays. The paper gives no band for 'reached zero'.")
+        res.notes.append("ANSMC is our reconstruction (the paper gives no equations for it): the proposed law minus "
+                         "the global surface, super-twisting and barrier gain, same λ, k and adaptation rate. "
+                         "Gains of both SMC laws are this arm's defaults, not the paper's GA-tuned Stewart gains; "
+                         "`uamctl tune abstgsmc` runs the paper's kind of tuning on this arm.")
+        if ctx.make_figures:
+            res.figures.append(plot_traces(ctx.out_dir / f"{self.name}_noise.png",
+                                           "seed 004 on our arm: measurement noise var 0.0005, 5 ms", traces["noise"]))
+        res.notes.append(f"Plant: SITL MuJoCo arm (body fixed, contacts off, 1 ms physics, 5 ms control); "
+                         f"{time.perf_counter() - t_start:.1f} s.")
+        return res
