@@ -18,7 +18,11 @@ px4-reference §1, §2, §4 (the spec). Time is passed in; nothing here reads a 
   beyond the threshold counts as pilot takeover (PX4 compares stick movement between samples;
   a held deflection is how a pilot takes over, and is what this reproduces).
 
-Not emulated: calibration, battery failsafe actions (COM_LOW_BAT_ACT), geofence, missions,
+- Battery failsafe: the warning level (BAT_LOW_THR / BAT_CRIT_THR / BAT_EMERGEN_THR on the
+  remaining capacity) only rises; COM_LOW_BAT_ACT 2 lands at critical, 3 returns at critical and
+  lands at emergency, after the COM_FAIL_ACT_T hold; a user mode change clears it.
+
+Not emulated: calibration, geofence, missions,
 onboard-computer loss warning (COM_OBC_LOSS_T), kill switch. STATUSTEXTs are PX4's where
 px4-reference quotes them; the failsafe notice ("Failsafe activated: <cause>, switching to
 <mode>") is this SITL's wording (PX4 sends an event whose text differs between versions).
@@ -93,6 +97,13 @@ _AUTO_SUB_TO_NAV: dict[int, int] = {
     AutoSubMode.PRECLAND: NavState.AUTO_PRECLAND,
 }
 
+# battery warning level → STATUSTEXT (this SITL's wording; PX4 reports them as events)
+_BATTERY_TEXT = {
+    1: (Severity.WARNING, "Low battery level"),
+    2: (Severity.CRITICAL, "Critical battery level"),
+    3: (Severity.EMERGENCY, "Emergency battery level"),
+}
+
 _DISARM_REASON = {
     "external": "external command",
     "landing": "landing",
@@ -137,6 +148,9 @@ class Commander:
         self._gcs_last_s: float | None = None
         self._dll_since_s: float | None = None
         self._dll_takeover = False
+        self._bat_level = 0
+        self._bat_cleared_level = 0
+        self._bat_since_s: float | None = None
         self._next_cycle_s = 0.0
         self._next_check_s = 0.0
         self._now_s = 0.0
@@ -253,6 +267,7 @@ class Commander:
         if now_s + 1e-9 >= self._next_check_s:
             self._next_check_s = now_s + CHECK_PERIOD_S
             self._run_checks(now_s)
+            self._update_battery_level(now_s)
         if self.armed and not self.landed:
             self.taken_off_since_arming = True
         self._auto_disarm_check(now_s)
@@ -329,6 +344,35 @@ class Commander:
             return False
         return not self._dll_takeover
 
+    def _update_battery_level(self, now_s: float) -> None:
+        """battery_status.warning: latched, rises with the remaining-capacity thresholds."""
+        b = self._battery
+        if b is None or not math.isfinite(b.remaining) or b.remaining < 0.0:
+            return
+        p = self._p
+        rem = b.remaining
+        level = 3 if rem < p.get_float("BAT_EMERGEN_THR") else 2 if rem < p.get_float("BAT_CRIT_THR") else \
+            1 if rem < p.get_float("BAT_LOW_THR") else 0
+        if level > self._bat_level:
+            self._bat_level = level
+            self._bat_since_s = now_s
+            sev, text = _BATTERY_TEXT[level]
+            self._say(sev, text)
+
+    def _battery_action(self, now_s: float) -> Action:
+        """``fromBatteryWarningActParam`` (COM_LOW_BAT_ACT), with the COM_FAIL_ACT_T hold first."""
+        level = self._bat_level
+        if level < 2 or level <= self._bat_cleared_level:
+            return Action.NONE
+        act = self._p.get_int("COM_LOW_BAT_ACT")
+        if act == 2:
+            a = Action.LAND
+        elif act == 3:
+            a = Action.RTL if level == 2 else Action.LAND
+        else:
+            return Action.WARN
+        return self._delayed(a, self._bat_since_s, now_s)
+
     def _delayed(self, action: Action, since_s: float | None, now_s: float) -> Action:
         # UserTakeoverAllowed::Auto: Hold for COM_FAIL_ACT_T before the action
         if action > Action.HOLD and since_s is not None and now_s - since_s < self._p.get_float("COM_FAIL_ACT_T"):
@@ -360,6 +404,9 @@ class Commander:
                 a = self._delayed(LINK_LOSS_ACTION.get(p.get_int("NAV_DLL_ACT"), Action.NONE), self._dll_since_s, now_s)
                 if a > action:
                     action, cause = a, "no connection to the ground control station"
+            a = self._battery_action(now_s)
+            if a > action:
+                action, cause = a, "battery level"
             action, mode = resolve(action, self._can_run)
             if action == Action.DISARM:
                 if self.failsafe_action != Action.DISARM:
@@ -395,6 +442,8 @@ class Commander:
                     # user takeover of an active RC/data-link failsafe until its cause clears
                     self._rc_takeover = self._rc_loss_since_s is not None
                     self._dll_takeover = self._dll_since_s is not None
+                    # battery actions clear on a mode change (ClearCondition::OnModeChangeOrDisarm)
+                    self._bat_cleared_level = self._bat_level
                 self.intended = c
                 self._evaluate(now_s)
                 return True

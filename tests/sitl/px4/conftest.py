@@ -156,6 +156,7 @@ class Bench:
     position_valid: bool = True
     attitude_valid: bool = True
     battery_v: float = 16.0
+    battery_remaining: float = 0.9
     rc: tuple[float, float, float, float] | None = None   # roll, pitch, yaw, throttle streamed at 50 Hz
     stream: object | None = None                          # (ocm, setpoint) factory streamed at 20 Hz
     _next_rc: float = 0.0
@@ -179,7 +180,7 @@ class Bench:
                 self.stack.on_offboard_setpoint(ocm, sp, self.t)
                 self._next_sp = self.t + 0.05
             self.stack.update(self.t, ImuSample(self.t, np.zeros(3), np.zeros(3)), self.estimate(),
-                              BatteryState(self.t, self.battery_v, 1.0, 0.9, 10.0))
+                              BatteryState(self.t, self.battery_v, 1.0, self.battery_remaining, 10.0))
             self.t += 0.004
 
     def command(self, command: int, *params: float, **kw) -> tuple[MavResult, tuple]:

@@ -234,3 +234,34 @@ def test_chain_ends_in_latched_termination_without_attitude(make_bench, h) -> No
     b.tick(0.5)
     assert b.stack.status().nav_state == NavState.TERMINATION   # latched until reboot
     assert not b.stack.controller_view().actuator.motor.any()
+
+
+def _battery_flight(make_bench, h, act: int):
+    p = ParamStore()
+    p.set_value("COM_LOW_BAT_ACT", act)
+    b = _armed_offboard(make_bench, h, p)
+    return b
+
+
+@pytest.mark.parametrize(("act", "remaining", "expect"), [
+    (0, 0.06, NavState.OFFBOARD),       # warning only
+    (2, 0.10, NavState.OFFBOARD),       # low: warning only
+    (2, 0.06, NavState.AUTO_LAND),      # critical → Land
+    (3, 0.06, NavState.AUTO_RTL),       # critical → Return
+    (3, 0.04, NavState.AUTO_LAND),      # emergency → Land
+])
+def test_battery_failsafe(make_bench, h, act: int, remaining: float, expect: int) -> None:
+    b = _battery_flight(make_bench, h, act)
+    b.battery_remaining = remaining
+    b.tick(0.2)
+    msgs = b.stack.drain_messages()
+    assert any("battery level" in text for _sev, text in msgs)
+    if expect != NavState.OFFBOARD:
+        assert b.stack.status().nav_state == NavState.AUTO_LOITER   # COM_FAIL_ACT_T hold first
+        b.tick(5.0)
+    assert b.stack.status().nav_state == expect
+    if expect != NavState.OFFBOARD:
+        # a mode change by the user clears it
+        assert b.command(SET_MODE, 1, 4, 3)[0] == MavResult.ACCEPTED
+        b.tick(1.0)
+        assert b.stack.status().nav_state == NavState.AUTO_LOITER
