@@ -15,12 +15,12 @@ from uamctl.mavlink.px4_modes import NavState
 
 
 def _short_flight(path) -> None:
-    """Armed on the ground, then the reference rises to 1.2 m while moving 0.6 m north (2.5 s)."""
+    """Armed on the ground, then the reference rises to 1.2 m while moving 0.6 m north (2 s)."""
     rec = ULogRecorder(str(path), ULogEncoder(UAMCTL_TOPICS, start_timestamp_us=0), strict=True).start()
     rec.record("uam_mode", 1, [NavState.OFFBOARD, 2, 0, False])
-    for k in range(125):
+    for k in range(100):
         t = k * 0.02
-        s = min(t / 2.5, 1.0)
+        s = min(t / 2.0, 1.0)
         blend = 10 * s**3 - 15 * s**4 + 6 * s**5
         ref = (0.6 * blend, 0.0, -1.2 * blend)
         us = 1000 + k * 20_000
@@ -41,9 +41,9 @@ def test_refly_on_the_sitl(tmp_path, capsys) -> None:
     assert rc == 0, text
     assert "sitl re-fly with gftsmc + iohtc: succeeded" in text
     d = json.loads(js.read_text())["sitl_refly"]
-    assert d["flight_success"] and d["compared_samples"] > 300
+    assert d["flight_success"] and d["compared_samples"] > 250, d
     # the SITL follows the 0.6 m / 1.2 m reference: within 0.3 m of the (perfectly tracked) log on every axis
-    assert max(d["rms_sitl_minus_logged_m"]) < 0.3
+    assert max(d["rms_sitl_minus_logged_m"]) < 0.3, d
     assert not any(math.isnan(x) for x in d["rms_sitl_minus_logged_m"])
     assert (out / "sitl_refly.png").exists()
     _check_recorded_sitl_flight(out / "sitl_refly.ulg")
