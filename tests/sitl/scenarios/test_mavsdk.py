@@ -23,6 +23,7 @@ from mavsdk.asyncio.plugins.offboard import (  # noqa: E402
     OffboardResult,
     PositionNedYaw,
 )
+from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
@@ -61,6 +62,14 @@ async def test_connect_telemetry_and_refusals(sitl):
         assert await first(tel.subscribe_flight_mode()) == FlightMode.HOLD
         health = await first(tel.subscribe_health(), lambda h: h.is_armable, timeout=20)
         assert health.is_local_position_ok and health.is_global_position_ok and health.is_home_position_ok
+        # Parameters through MAVSDK's param plugin (PX4 INT32 decoded bytewise by MAVSDK).
+        param = ParamAsync(drone)
+        assert await param.get_param_int("MAV_SYS_ID") == 1
+        assert await param.get_param_float("COM_OF_LOSS_T") == pytest.approx(1.0)
+        await param.set_param_int("COM_OBL_RC_ACT", 5)
+        assert await param.get_param_int("COM_OBL_RC_ACT") == 5
+        await param.set_param_float("MPC_THR_HOVER", 0.45)
+        assert await param.get_param_float("MPC_THR_HOVER") == pytest.approx(0.45)
         # MAVSDK refuses offboard start before any setpoint (client-side rule).
         with pytest.raises(OffboardError) as exc:
             await offboard.start()
