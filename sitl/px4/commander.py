@@ -18,6 +18,8 @@ px4-reference §1, §2, §4 (the spec). Time is passed in; nothing here reads a 
   beyond the threshold counts as pilot takeover (PX4 compares stick movement between samples;
   a held deflection is how a pilot takes over, and is what this reproduces).
 
+- DO_REPOSITION (MAVSDK ``goto_location``): needs the change-mode flag (param2 = 1), switches to
+  Hold; while armed the Hold point becomes the commanded lat/lon/alt (NaN = current), yaw param4.
 - Battery failsafe: the warning level (BAT_LOW_THR / BAT_CRIT_THR / BAT_EMERGEN_THR on the
   remaining capacity) only rises; COM_LOW_BAT_ACT 2 lands at critical, 3 returns at critical and
   lands at emergency, after the COM_FAIL_ACT_T hold; a user mode change clears it.
@@ -83,6 +85,7 @@ CMD_NAV_LAND = 21
 CMD_NAV_TAKEOFF = 22
 CMD_DO_SET_MODE = 176
 CMD_DO_SET_HOME = 179
+CMD_DO_REPOSITION = 192
 CMD_DO_FLIGHTTERMINATION = 185
 CMD_COMPONENT_ARM_DISARM = 400
 
@@ -133,6 +136,9 @@ class Commander:
         self.control_mode: ControlMode = control_mode_of(self.nav_state, (False,) * 5)
         self.home: HomePosition | None = None
         self.takeoff_alt_amsl_m = math.nan
+        # DO_REPOSITION target (north, east, down, yaw NaN = keep) and a counter of new targets
+        self.reposition: tuple[float, float, float, float] | None = None
+        self.reposition_seq = 0
         self.offboard_signal = False
         self.last_ocm: OffboardControlMode | None = None
         self.conditions = VehicleConditions(False, False, False, False, False, False, False, False, False, False, False, False)
@@ -519,6 +525,7 @@ class Commander:
             CMD_NAV_RETURN_TO_LAUNCH: self._cmd_rtl,
             CMD_DO_SET_HOME: self._cmd_set_home,
             CMD_DO_FLIGHTTERMINATION: self._cmd_termination,
+            CMD_DO_REPOSITION: self._cmd_reposition,
         }.get(cmd.command)
         if handler is None:
             return CommandResult(MavResult.UNSUPPORTED)
@@ -612,6 +619,26 @@ class Commander:
             return MavResult.TEMPORARILY_REJECTED, []
         n, e = _global_to_local(lat, lon, est.ref_lat_deg, est.ref_lon_deg)
         self.home = HomePosition((n, e, est.ref_alt_m - alt), alt, math.nan if not math.isfinite(cmd.param4) else cmd.param4)
+        return MavResult.ACCEPTED, []
+
+    def _cmd_reposition(self, cmd: VehicleCommand, now_s: float) -> tuple[MavResult, list[tuple[Severity, str]]]:
+        """Commander switches to Hold; the navigator flies to the position (only while armed)."""
+        flags = int(cmd.param2) if math.isfinite(cmd.param2) else 0
+        if not flags & 1 or flags & ~1:
+            return MavResult.UNSUPPORTED, []
+        if not self._change_intention(NavState.AUTO_LOITER, now_s):
+            return MavResult.TEMPORARILY_REJECTED, self._reject_mode(NavState.AUTO_LOITER, cmd)
+        est = self._estimate
+        if self.armed and est is not None and math.isfinite(est.ref_lat_deg):
+            p = est.position_ned_m
+            lat, lon, alt = cmd.param5, cmd.param6, cmd.param7
+            if math.isfinite(lat) and math.isfinite(lon) and abs(lat) <= 90.0 and abs(lon) <= 180.0:
+                n, e = _global_to_local(lat, lon, est.ref_lat_deg, est.ref_lon_deg)
+            else:
+                n, e = float(p[0]), float(p[1])
+            d = est.ref_alt_m - alt if math.isfinite(alt) else float(p[2])
+            self.reposition = (n, e, d, cmd.param4 if math.isfinite(cmd.param4) else math.nan)
+            self.reposition_seq += 1
         return MavResult.ACCEPTED, []
 
     def _cmd_termination(self, cmd: VehicleCommand, now_s: float) -> tuple[MavResult, list[tuple[Severity, str]]]:

@@ -113,6 +113,12 @@ class HoldTask(FlightTask):
         self.point = hold_point if hold_point is not None else _stopping_point(ctx, self.p)
         self.yaw = ctx.yaw
 
+    def reposition(self, target: tuple[float, float, float, float]) -> None:
+        n, e, d, yaw = target
+        self.point = (n, e, d)
+        if math.isfinite(yaw):
+            self.yaw = yaw
+
     def update(self, ctx: TaskContext, dt_s: float) -> Setpoint:
         return _auto_speeds(self.p, Setpoint(position=self.point, yaw=self.yaw))
 

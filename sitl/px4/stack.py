@@ -32,7 +32,15 @@ from sitl.px4.airframe import airframe_defaults
 from sitl.px4.attitude_control import AttitudeGains, attitude_control
 from sitl.px4.commander import Commander
 from sitl.px4.control_allocator import ControlAllocator
-from sitl.px4.flight_tasks import FlightTask, RtlTask, Setpoint, TaskContext, TaskEvent, make_task
+from sitl.px4.flight_tasks import (
+    FlightTask,
+    HoldTask,
+    RtlTask,
+    Setpoint,
+    TaskContext,
+    TaskEvent,
+    make_task,
+)
 from sitl.px4.hover_thrust_estimator import HoverThrustEstimator, HteParams
 from sitl.px4.interface import (
     AttitudeSetpoint,
@@ -131,6 +139,7 @@ class Px4Stack:
         self._pos_dt: float | None = None
         self._next_land_s = 0.0
         self._battery_scale = 1.0
+        self._reposition_seq = 0
         self._att_in: tuple[Q, Q, float] | None = None
         self._was_armed = False
         self._hold_handover: V3 | None = None
@@ -236,6 +245,10 @@ class Px4Stack:
             self._on_arming_change(armed)
         if cmd.nav_state != self._task_nav:
             self._switch_task(cmd.nav_state)
+        if cmd.reposition_seq != self._reposition_seq:
+            self._reposition_seq = cmd.reposition_seq
+            if isinstance(self._task, HoldTask) and cmd.reposition is not None:
+                self._task.reposition(cmd.reposition)
         if not armed:
             self._takeoff.update_state(False, True, False, False, now_s)
             self._rate_ctl.reset()

@@ -250,3 +250,19 @@ def test_position_mode_with_sticks(make_sim) -> None:
     sim.rc = (0.0, 0.0, 0.0, 1.0)       # full throttle: climb at MPC_Z_VEL_MAX_UP
     sim.run(3.0)
     assert -sim.vel[2] == pytest.approx(3.0, abs=0.3)
+
+
+def test_do_reposition_flies_hold_point(make_sim) -> None:
+    sim = make_sim()
+    sim.run(0.3)
+    assert sim.command(192, -1.0, 1.0, 0.0, 0.5, 47.397742, 8.545594, 490.0) == 0   # disarmed: mode only
+    assert sim.stack.status().nav_state == NavState.AUTO_LOITER
+    sim.command(TAKEOFF)
+    sim.command(ARM, 1.0)
+    assert sim.run_until(lambda s: s.stack.status().nav_state == NavState.AUTO_LOITER, 15.0)
+    assert sim.command(192, -1.0, 0.0) == 3                        # no change-mode flag: UNSUPPORTED
+    lat = 47.397742 + 4.0 / 111195.0                                # ~4 m north
+    assert sim.command(192, -1.0, 1.0, 0.0, 0.5, lat, 8.545594, 488.0 + 4.0) == 0
+    sim.run(9.0)
+    assert sim.pos == pytest.approx([4.0, 0.0, -4.0], abs=0.15)
+    assert _euler(sim.q)[2] == pytest.approx(0.5, abs=0.03)
