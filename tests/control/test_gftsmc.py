@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from uamctl.analysis.metrics import convergence_time
 from uamctl.control.ftsmc import Ftsmc, FtsmcGains
 from uamctl.control.gftsmc import Gftsmc, GftsmcGains
 from uamctl.control.limits import AccelerationLimits
@@ -156,6 +157,11 @@ def test_integral_of_s_removes_the_steady_error_of_a_constant_disturbance(positi
     assert abs(es[-1]) < 1e-4
     assert max(abs(e) for e in es) < e_closed  # and never as far off as the paper's steady state
     assert law.status().integral[0] == pytest.approx(d, rel=0.02)
+    # no windup while reaching: a 2 m step converges faster than the paper's law, ≤ 1 cm overshoot
+    ts, es, _ = position_axis_sim(Gftsmc(), 2.0, 0.0, 10.0, 0.004)
+    ts0, es0, _ = position_axis_sim(Gftsmc(GftsmcGains(integral_gain=0.0)), 2.0, 0.0, 10.0, 0.004)
+    assert -min(es) < 0.01
+    assert convergence_time(ts, es, 0.01) < convergence_time(ts0, es0, 0.01)
     # anti-windup: saturated, d̂ does not move; it is bounded by integral_limit_m_s2
     law.reset()
     for _ in range(100):

@@ -16,12 +16,15 @@ On the surface the error reaches zero at ``t_s = p/(α(p − q)) · ln((α|e(0)|
 (``uamctl.control.sliding.gftsmc_sliding_time``).
 
 Changes from the paper, for a vehicle that flies. (1) An integral of the sliding variable,
-``d̂̇ = k_i·s`` (``integral_gain``; 0 gives the paper's law): it makes
+``d̂̇ = k_i·clamp(s, ±s_band)`` (``integral_gain``; 0 gives the paper's law): it makes
 ``ṡ = −φ s − γ⌈s⌋^(q/p) + (d − d̂)``, so a constant unknown disturbance (wind drag, a payload the
 hover-thrust estimate has not learnt yet) leaves no steady error. The paper's law leaves the
 equilibrium ``φ s + γ⌈s⌋^(q/p) = d``, ``α e + β⌈e⌋^(q/p) = s``: 0.082 m for d = 1 m/s² with the
 default gains. With ``k_i = 2 s⁻²`` and φ = 2.5 s⁻¹ the linearised s-loop has ζ ≥ 0.88; d̂ is
-clamped to ``±integral_limit_m_s2`` and frozen while the output saturates. (2) The terminal
+clamped to ``±integral_limit_m_s2`` and frozen while the output saturates. The rate clamp
+(``integral_s_band_m_s``) keeps the reaching phase, where s is large, from winding d̂ up: measured
+on a 2 m step (double integrator) the unclamped integral gave 3.9 cm overshoot and 4.5 s to the
+1 cm band, the clamped one 7 mm and 2.2 s (the paper's law: none and 2.5 s). (2) The terminal
 term's singularity at ``e = 0, ė ≠ 0`` is bounded by the rule in ``uamctl.control.sliding`` (band
 ``terminal_band_m``);
 the output saturates at the acceleration the tilted thrust can give (``limits``), and the number
@@ -64,6 +67,7 @@ class GftsmcGains:
         doc="ε of the singularity bound: |e| < ε uses the C¹ quadratic continuation of ⌈e⌋^(q/p)",
     )
     integral_gain: float = param(2.0, unit="1/s²", lo=0.0, hi=100.0, doc="k_i of d̂̇ = k_i·s (0 = the paper's law, no integral)")
+    integral_s_band_m_s: float = param(0.3, unit="m/s", lo=1e-6, hi=100.0, doc="|s| above this integrates at the rate of s = ±band (no windup while reaching)")
     integral_limit_m_s2: float = param(3.0, unit="m/s²", lo=0.0, hi=30.0, doc="|d̂| bound: the largest unknown disturbance acceleration absorbed")
     limits: AccelerationLimits = field(default_factory=AccelerationLimits)
 
@@ -119,9 +123,11 @@ class Gftsmc:
         ax, ay, az, hsat, vsat = limit_acceleration(ux, uy, uz, self.gains.limits)
         if g.integral_gain > 0.0 and dt_s > 0.0:
             lim = g.integral_limit_m_s2
+            band = g.integral_s_band_m_s
             for i, (s, sat) in enumerate(((sx, hsat), (sy, hsat), (sz, vsat))):
                 # frozen while saturated: a saturated output cannot use a larger correction
-                n = dh[i] + g.integral_gain * s * dt_s
+                sc = band if s > band else -band if s < -band else s
+                n = dh[i] + g.integral_gain * sc * dt_s
                 if not sat and math.isfinite(n):
                     dh[i] = lim if n > lim else -lim if n < -lim else n
         self._updates += 1
