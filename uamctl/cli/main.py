@@ -27,6 +27,7 @@ COMMANDS: tuple[str, ...] = (
     "uamctl.cli.arm",
     "uamctl.cli.armcheck",
     "uamctl.cli.laws",
+    "uamctl.cli.tune",
 )
 
 

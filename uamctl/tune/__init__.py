@@ -1,0 +1,1 @@
+"""Gain tuning of the laws with CMA-ES (``uamctl tune``): objectives, the parallel search, gains files."""
