@@ -142,7 +142,7 @@ class Commander:
         self.offboard_signal = False
         self.last_ocm: OffboardControlMode | None = None
         self.conditions = VehicleConditions(False, False, False, False, False, False, False, False, False, False, False, False)
-        self.arming_failures: list[str] = []
+        self.arming_failures: list[str] = ["Health checks have not run yet"]
         self._can_run: dict[int, bool] = {}
         self.nav_state_changed_at_s = 0.0
         self._auto_disarm = Hysteresis(False)

@@ -266,3 +266,14 @@ def test_flight_termination(make_bench, h) -> None:
     assert b.command(SET_MODE, 1, 4, 3)[0] == MavResult.TEMPORARILY_REJECTED  # never out of termination
     out = b.stack.controller_view().actuator
     assert not out.motor.any()
+
+
+def test_not_armable_before_the_first_check(vehicle, h) -> None:
+    from sitl.px4.stack import Px4Stack
+
+    stack = Px4Stack(ParamStore(), vehicle)
+    st = stack.status()
+    assert not st.prearm_ok and h.system_status(st) == 0
+    from sitl.px4.interface import VehicleCommand
+
+    assert stack.handle_command(VehicleCommand(ARM, 1.0), 0.0).result == MavResult.TEMPORARILY_REJECTED
