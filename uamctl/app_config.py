@@ -47,6 +47,7 @@ class ArmRuntimeConfig:
     timeout_s: float = param(0.02, unit="s", lo=0.001, hi=1.0, doc="servo status timeout per sync read")
     max_consecutive_timeouts: int = param(5, lo=1, hi=1000, doc="this many timeouts in a row → arm fault")
     max_temperature_c: float = param(70.0, unit="°C", lo=30.0, hi=80.0, doc="servo temperature above this → arm fault")
+    grip_squeeze_m: float = param(0.004, unit="m", lo=0.0, hi=0.05, doc="close the gripper this far inside the payload's width (not fully: a stalled servo trips its overload shutdown)")
     fault_action: str = param("torque_off", choices=("torque_off", "hold"), doc="what the arm does on a fault (the flight continues and lands)")
 
 

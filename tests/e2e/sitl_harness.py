@@ -110,3 +110,63 @@ def rms_after(log: TruthLog, settle_s: float) -> np.ndarray:
     e = np.array(log.truth) - np.array(log.ref)
     sel = t >= settle_s
     return np.sqrt(np.mean(e[sel] ** 2, axis=0)) if np.any(sel) else np.full(3, math.nan)
+
+
+class LockstepBusClient:
+    """``ArmBus``'s bus client for lockstep runs: the real BusMaster (sans-IO) against the SITL's
+    in-process ServoBus, replies delivered at their wire times; every call completes at once."""
+
+    def __init__(self, servo_bus, vehicle, clock) -> None:  # noqa: ANN001
+        from uamctl.dynamixel import control_table as ct
+        from uamctl.dynamixel.master import BusMaster, MasterConfig
+
+        self.master = BusMaster(MasterConfig(baud=vehicle.servo.baud), table=ct.TABLES[vehicle.servo.model])
+        self.servo_bus = servo_bus
+        self.clock = clock
+        self.transactions = 0
+
+    async def _req(self, submit):  # noqa: ANN001, ANN202
+        now = self.clock()
+        tx = submit(now)
+        self.transactions += 1
+        for _ in range(8):
+            out = self.master.data_to_send()
+            if out:
+                for r in self.servo_bus.handle_bytes(out, now):
+                    self.master.receive_data(r.data, r.at_s)
+            for ev in self.master.events():
+                if ev.tx == tx:
+                    return ev
+            deadline = self.master.next_deadline()
+            if deadline is None:
+                break
+            self.master.handle_timer(deadline)
+            for ev in self.master.events():
+                if ev.tx == tx:
+                    return ev
+        raise RuntimeError("bus transaction did not complete")
+
+    async def ping(self, dxl_id):  # noqa: ANN001, ANN201
+        return await self._req(lambda now: self.master.ping(dxl_id, now))
+
+    async def read(self, dxl_id, address, length):  # noqa: ANN001, ANN201
+        return await self._req(lambda now: self.master.read(dxl_id, address, length, now))
+
+    async def write_item(self, dxl_id, name, value, *, expect_status=True):  # noqa: ANN001, ANN201
+        return await self._req(lambda now: self.master.write_item(dxl_id, name, value, now, expect_status=expect_status))
+
+    async def read_state(self, ids, *, fast=False):  # noqa: ANN001, ANN201
+        return await self._req(lambda now: self.master.read_state(ids, now, fast=fast))
+
+    async def sync_write_item(self, name, values):  # noqa: ANN001, ANN201
+        return await self._req(lambda now: self.master.sync_write_item(name, values, now))
+
+
+def drive(coro):  # noqa: ANN001, ANN201
+    """Run a coroutine that never really suspends (lockstep bus calls) to completion."""
+    try:
+        coro.send(None)
+    except StopIteration as stop:
+        return stop.value
+    coro.close()
+    raise RuntimeError("coroutine suspended in a lockstep run")

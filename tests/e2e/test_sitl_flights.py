@@ -28,6 +28,12 @@ pytestmark = pytest.mark.slow
 RMS_BOUND_M = 0.1
 
 
+def _quick(cfg):
+    """A shorter take-off (for the tests whose subject is not the take-off)."""
+    return replace(cfg, control=replace(cfg.control, takeoff_altitude_m=1.5, takeoff_duration_s=3.0),
+                   manager=replace(cfg.manager, failsafe_land_after_s=2.0))
+
+
 def _core(mission, cfg=None):
     cfg = cfg or FlightConfig()
     return FlightCore(cfg, mission, make_controller(cfg), 0.0)
@@ -55,14 +61,14 @@ def test_square_gftsmc_iohtc_lockstep_within_0_1_m_rms_of_truth():
 
 def test_stale_telemetry_hands_to_px4_hold_lockstep():
     runtime, link = build_lockstep(seed=2)
-    core = _core(missions.hover(2.0, 20.0))
+    core = _core(missions.hover(1.5, 20.0), _quick(FlightConfig()))
     cut = []
 
     def hook(t, core, sim):
         if core.manager.state is State.MISSION and not cut and t - core.phase_start_s > 2.0:
             cut.append(t)
             link.faults_out.cut(t)  # the PX4 → companion direction goes silent for good
-    run_lockstep(core, runtime, link, 40.0, hook=hook)
+    run_lockstep(core, runtime, link, 12.0, hook=hook)
     fs = [h for h in core.manager.history if h.target is State.FAILSAFE_HOLD]
     assert fs and fs[0].time_s - cut[0] < 0.5
     st = runtime.sim.stack.status()
@@ -74,7 +80,7 @@ def test_gcs_mode_change_stops_commanding_lockstep():
     from sitl.px4.interface import VehicleCommand
 
     runtime, link = build_lockstep(seed=3)
-    core = _core(missions.hover(2.0, 20.0))
+    core = _core(missions.hover(1.5, 20.0), _quick(FlightConfig()))
     switched = []
 
     def hook(t, core, sim):
@@ -95,7 +101,7 @@ def test_gcs_mode_change_stops_commanding_lockstep():
 
 def test_companion_killed_px4_offboard_loss_failsafe_lockstep():
     runtime, link = build_lockstep(seed=4)
-    core = _core(missions.hover(2.0, 60.0))
+    core = _core(missions.hover(1.5, 20.0), _quick(FlightConfig()))
     sim = runtime.sim
     killed = []
 
@@ -120,7 +126,7 @@ def test_companion_killed_px4_offboard_loss_failsafe_lockstep():
 
 def test_stop_request_holds_lands_disarms_lockstep():
     runtime, link = build_lockstep(seed=5)
-    core = _core(missions.hover(2.0, 60.0))
+    core = _core(missions.hover(1.5, 20.0), _quick(FlightConfig()))
 
     def hook(t, core, sim):
         if core.manager.state is State.MISSION and t - core.phase_start_s > 2.0:
@@ -164,7 +170,7 @@ async def test_hover_over_udp_real_time():
     port = free_udp_port()
     result, runtime = await _fly_realtime(
         dict(api_port=port, api_local_port=0, gcs_port=free_udp_port(), gcs_local_port=0, seed=7),
-        f"udpin://127.0.0.1:{port}", missions.hover(2.0, 4.0))
+        f"udpin://127.0.0.1:{port}", missions.hover(1.5, 2.0), _quick(FlightConfig()))
     assert result.success, result.failure
     assert not runtime.sim.stack.status().armed
     assert result.tracking.rms_norm_m < RMS_BOUND_M
@@ -174,8 +180,88 @@ async def test_hover_over_udp_real_time():
 async def test_hover_over_pty_serial_921600_real_time():
     path = os.path.join(tempfile.mkdtemp(prefix="uamctl-e2e-"), "telem2")
     result, runtime = await _fly_realtime(dict(udp=False, serial_pty=path, serial_baud=921600, seed=8),
-                                          f"serial://{path}:921600", missions.hover(2.0, 4.0))
+                                          f"serial://{path}:921600", missions.hover(1.5, 2.0), _quick(FlightConfig()))
     assert result.success, result.failure
     assert not runtime.sim.stack.status().armed
     assert result.tracking.rms_norm_m < RMS_BOUND_M
     print("serial hover:", result.tracking, result.timing, result.link)
+
+
+def _arm_setup(runtime, cfg, grip=True):
+    from sitl_harness import LockstepBusClient, drive
+
+    from uamctl.dynamixel.arm_bus import ArmBus
+    from uamctl.flight.arm import ArmRunner, grip_tick_for
+    from uamctl.model.vehicle import load_vehicle
+
+    v = load_vehicle()
+    sim = runtime.sim
+    client = LockstepBusClient(sim.servo_bus, v, lambda: sim.time_s)
+    bus = ArmBus.from_vehicle(client, v)
+    drive(bus.setup())
+    return v, client, bus, (lambda core: ArmRunner(
+        bus, cfg.arm, core.arm_target, grip_tick=grip_tick_for(v, 2 * v.payload.radius_m, cfg.arm.grip_squeeze_m) if grip else None))
+
+
+def test_pick_and_place_payload_really_carried_lockstep():
+    """Servos driven through the real Dynamixel master against the SITL's emulated XL430s (one
+    SYNC WRITE + one SYNC READ per 50 Hz arm cycle); the grasp is the physics' own (fingers
+    closed around the payload weld it), so "carried" is the payload's true position."""
+    from sitl_harness import drive
+
+    from uamctl.flight.report import pick_and_place_mission
+
+    runtime, link = build_lockstep(seed=9)
+    cfg = FlightConfig()
+    v, client, bus, make_arm = _arm_setup(runtime, cfg)
+    core = FlightCore(cfg, pick_and_place_mission(cfg, transit_s=4.0, descend_s=3.5), make_controller(cfg), 0.0,
+                      stow_joints_rad=tuple(lk.home_rad for lk in v.arm.links), payload_mass_kg=v.payload.mass_kg)
+    arm = make_arm(core)
+    truth = []
+
+    def hook(t, core, sim):
+        k = round(t * 250)
+        if k % 5 == 0:
+            drive(arm.cycle())
+        if k % 25 == 0:
+            tr = sim.truth
+            truth.append((tr.payload_attached, np.array(tr.payload_position_ned_m), np.array(tr.position_ned_m)))
+    n0 = client.transactions
+    run_lockstep(core, runtime, link, 150.0, hook=hook)
+    assert core.manager.success, core.manager.failure
+    assert arm.fault is None and arm.stats.timeouts == 0
+    # two bus transactions per cycle (sync write + sync read) plus the three gripper writes
+    assert client.transactions - n0 == 2 * arm.stats.cycles + arm.stats.gripper_commands
+    attached = [(p, b) for a, p, b in truth if a]
+    assert attached, "the payload was never grasped"
+    start = np.array(v.payload.position_ned_m)
+    heights = [-p[2] for p, _ in attached]
+    assert max(heights) > 1.5                      # lifted with the vehicle, not dragged
+    end = truth[-1][1]
+    assert not truth[-1][0]                        # released
+    assert np.hypot(end[0] - start[0], end[1] - (start[1] + 1.0)) < 0.1   # where we put it
+    assert abs(end[2] + v.payload.height_m / 2) < 0.02                    # on the ground
+    assert not runtime.sim.stack.status().armed
+
+
+def test_servo_overload_torque_off_flight_continues_and_lands_lockstep():
+    from sitl_harness import drive
+
+    runtime, link = build_lockstep(seed=10)
+    cfg = _quick(FlightConfig())
+    v, client, bus, make_arm = _arm_setup(runtime, cfg)
+    core = FlightCore(cfg, missions.hover(1.5, 3.0), make_controller(cfg), 0.0,
+                      stow_joints_rad=tuple(lk.home_rad for lk in v.arm.links))
+    arm = make_arm(core)
+    stalled = []
+
+    def hook(t, core, sim):
+        if round(t * 250) % 5 == 0:
+            drive(arm.cycle())
+        if core.manager.state is State.MISSION and not stalled:
+            stalled.append(t)
+            runtime.control.servo_stall(1, 2.0)   # the elbow blocked beyond its stall torque
+    run_lockstep(core, runtime, link, 60.0, hook=hook)
+    assert arm.fault is not None and "overload" in arm.fault
+    assert core.manager.success           # the flight finished its mission and landed
+    assert not runtime.sim.stack.status().armed

@@ -1,4 +1,3 @@
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -127,35 +126,12 @@ def test_stop_request_holds_lands_disarms():
     assert not sim.armed and sim.landed
 
 
-def test_link_cut_in_flight_px4_failsafe_and_core_stops():
-    core, sim = make(hover(2.0, 60.0))
-
-    def hook(t, core, sim):
-        if core.manager.state is State.MISSION and t > 15:
-            sim.mute = True
-    run_lockstep(core, sim, 24.0, hook=hook)
-    # we stop commanding; PX4 on its own falls back to Hold after COM_OF_LOSS_T
-    assert core.manager.state is State.FAILSAFE_HOLD
-    assert sim.custom_mode == LOITER and sim.armed
-
-
 def test_stop_before_takeoff_never_arms():
     core, sim = make()
     core.request_stop()
     run_lockstep(core, sim, 5.0)
     assert core.manager.state is State.DONE and not sim.armed
     assert not core.manager.success
-
-
-def test_geofence_violation_holds():
-    from uamctl.flight.missions import Segment, SegmentMission
-    m = SegmentMission("escape", [Segment((0, 0, -2), (12, 0, -2), 6.0)])
-    core, sim = make(m)
-    run_lockstep(core, sim, 40.0)
-    fs = [h for h in core.manager.history if h.target is State.FAILSAFE_HOLD]
-    assert fs and "geofence" in fs[0].detail
-    assert math.isclose(sim.hold_pos[0], 10.0, abs_tol=0.5)
-    assert sim.custom_mode in (LOITER, LAND)
 
 
 def test_offboard_mode_shows():

@@ -114,6 +114,7 @@ class LawController:
         self.curve = ThrustCurve.from_vehicle(vehicle)
         self.conversion = ThrustConversionGains(tilt_max_rad=tilt_max_rad, thrust_max_norm=thrust_max_norm)
         self.mass_kg = float(vehicle.total_mass_kg)  # type: ignore[attr-defined]
+        self.base_mass_kg = self.mass_kg
         hover = min(max(self.curve.hover_thrust_norm(self.mass_kg), 0.15), 0.85)
         self.hte = HoverThrustEstimator(HoverThrustEstimatorParams(hover_thrust_initial=hover))
         self.rates = RateCommandConverter()
@@ -128,6 +129,12 @@ class LawController:
 
     def set_in_air(self, in_air: bool) -> None:
         self.in_air = in_air
+
+    def set_carried_mass(self, extra_kg: float) -> None:
+        """A known mass grasped (or released): rescale the hover-thrust estimate at once."""
+        new = self.base_mass_kg + extra_kg
+        self.hte.rescale_mass(self.mass_kg, new, self.curve)
+        self.mass_kg = new
 
     def idle(self, state: FusedState) -> Setpoint:
         return Setpoint("rates", (0.0, 0.0, 0.0), 0.0)

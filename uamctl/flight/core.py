@@ -108,7 +108,8 @@ class Tracking:
 class FlightCore:
     def __init__(self, config: FlightConfig, mission: Mission, controller: Controller | None, now_s: float,
                  *, signing: SigningConfig | None = None, sink: RecordSink | None = None,
-                 say: Callable[[str], None] | None = None, unix_time_s: float | None = None) -> None:
+                 say: Callable[[str], None] | None = None, unix_time_s: float | None = None,
+                 stow_joints_rad: tuple[float, ...] | None = None, payload_mass_kg: float = 0.0) -> None:
         self.config = config
         self.mission = mission
         self.controller: Controller = controller or Px4PositionController()
@@ -117,6 +118,7 @@ class FlightCore:
         self.manager = FlightManager(config.manager)
         self.takeoff = Takeoff(config.control.takeoff_altitude_m, config.control.takeoff_duration_s)
         self.sink = sink or NullSink()
+        self._null_sink = isinstance(self.sink, NullSink)
         self.say = say or (lambda _msg: None)
         self.prearm_ok = False
         self.landed_state = 0
@@ -135,6 +137,11 @@ class FlightCore:
         capacity = int((mission.duration_s + 60.0) * config.control.rate_hz) + 16
         self.tracking = Tracking(capacity)
         self.events_seen: list[str] = []
+        self.stow_joints_rad = stow_joints_rad
+        self.payload_mass_kg = payload_mass_kg
+        self._carrying = False
+        self.arm: object | None = None   # the ArmRunner when an arm is driven (its fault, state)
+        self._now_s = now_s
 
     # ---- sans-IO surface (link) -------------------------------------------------------------
     def receive_data(self, data: bytes, now_s: float) -> None:
@@ -207,7 +214,30 @@ class FlightCore:
             return PositionReference(self.hold_position_ned_m, yaw_rad=self.hold_yaw_rad)
         return None
 
+    def arm_target(self):  # noqa: ANN201  (missions.ArmTarget)
+        """What the arm should do now: the mission's phase in MISSION, else stowed (gripper as is)."""
+        from uamctl.flight.missions import ArmTarget
+
+        if self.manager.state is State.MISSION and hasattr(self.mission, "arm_target"):
+            return self.mission.arm_target(self._now_s - self.phase_start_s)
+        return ArmTarget(self.stow_joints_rad, None)
+
+    def _update_carried_mass(self) -> None:
+        """A known payload grasped/released: tell the thrust conversion at once (the hover-thrust
+        EKF would find it too, but seconds later and after an altitude dip)."""
+        tgt = self.arm_target()
+        carrying = bool(tgt.gripper_closed) and self.manager.state is State.MISSION
+        if carrying != self._carrying:
+            self._carrying = carrying
+            set_mass = getattr(self.controller, "set_carried_mass", None)
+            if set_mass is not None:
+                set_mass(self.payload_mass_kg if carrying else 0.0)
+            self.say(f"flight: payload {'grasped' if carrying else 'released'} ({self.payload_mass_kg:.3f} kg)")
+
     def tick(self, now_s: float) -> None:
+        self._now_s = now_s
+        if self.payload_mass_kg > 0.0:
+            self._update_carried_mass()
         dt = now_s - self._last_tick_s if math.isfinite(self._last_tick_s) else 1.0 / self.config.control.rate_hz
         dt = min(max(dt, 1e-4), 0.05)
         self._last_tick_s = now_s
@@ -251,6 +281,8 @@ class FlightCore:
                 self._send_setpoint(setpoint, now_s, in_flight=not out.idle_setpoint)
         if ref is not None and out.state is State.MISSION:
             self.tracking.add(now_s - self.phase_start_s, ref.position_ned_m, est.position_ned_m)
+        if self._null_sink:
+            return
         p, v, q = est.position_ned_m, est.velocity_ned_m_s, est.q_wxyz
         self.sink.record("cycle", now_s, CycleRecord(
             now_s, out.state.value, now_s - self.phase_start_s,

@@ -135,35 +135,31 @@ def square(altitude_m: float = 2.0, side_m: float = 2.0, edge_s: float = 5.0, se
     return SegmentMission("square", segs)
 
 
-def pick_and_place(altitude_m: float, object_ned_m: Vec3, object_top_m: float, place_ned_m: Vec3,
-                   reach_joints_rad: tuple[float, ...], stow_joints_rad: tuple[float, ...],
-                   reach_below_body_m: float, transit_s: float = 6.0) -> SegmentMission:
-    """Fly over the object, descend until the lowered gripper reaches it, grasp, lift, carry,
-    lower, release, return. ``reach_below_body_m`` is how far below the body origin the
-    fingertips are with the arm at ``reach_joints_rad``."""
+def pick_and_place_at(altitude_m: float, pick_body_ned_m: Vec3, place_body_ned_m: Vec3,
+                      reach_joints_rad: tuple[float, ...], stow_joints_rad: tuple[float, ...],
+                      transit_s: float = 6.0, descend_s: float = 5.0) -> SegmentMission:
+    """Fly over the object, lower the arm, descend until the gripper surrounds it (the body at
+    ``pick_body_ned_m``), grasp, lift, carry, lower at ``place_body_ned_m``, release, return.
+    Positions relative to the take-off point."""
     cruise = -altitude_m
-    grasp_z = -(object_top_m + reach_below_body_m)
-    ox, oy, _ = object_ned_m
-    px, py, _ = place_ned_m
     home = (0.0, 0.0, cruise)
-    over_obj = (ox, oy, cruise)
-    at_obj = (ox, oy, grasp_z)
-    over_place = (px, py, cruise)
-    at_place = (px, py, grasp_z)
+    over_obj = (pick_body_ned_m[0], pick_body_ned_m[1], cruise)
+    over_place = (place_body_ned_m[0], place_body_ned_m[1], cruise)
     stow, reach = ArmTarget(stow_joints_rad, False), ArmTarget(reach_joints_rad, False)
     hold = ArmTarget(reach_joints_rad, True)
     segs = [
         Segment(home, home, 2.0, stow),
         Segment(home, over_obj, transit_s, stow),
-        Segment(over_obj, over_obj, 3.0, reach),          # lower the arm
-        Segment(over_obj, at_obj, 4.0, reach),
-        Segment(at_obj, at_obj, 2.0, hold),               # close the gripper
-        Segment(at_obj, over_obj, 4.0, hold),             # lift
-        Segment(over_obj, over_place, transit_s, hold),   # carry
-        Segment(over_place, at_place, 4.0, hold),
-        Segment(at_place, at_place, 2.0, reach),          # release
-        Segment(at_place, over_place, 3.0, reach),
-        Segment(over_place, over_place, 2.0, stow),
+        Segment(over_obj, over_obj, 3.0, reach),                 # lower the arm
+        Segment(over_obj, pick_body_ned_m, descend_s, reach),    # descend around the object
+        Segment(pick_body_ned_m, pick_body_ned_m, 2.0, reach),   # settle
+        Segment(pick_body_ned_m, pick_body_ned_m, 2.0, hold),    # close the gripper
+        Segment(pick_body_ned_m, over_obj, descend_s, hold),     # lift
+        Segment(over_obj, over_place, transit_s, hold),          # carry
+        Segment(over_place, place_body_ned_m, descend_s, hold),
+        Segment(place_body_ned_m, place_body_ned_m, 2.0, reach),  # release
+        Segment(place_body_ned_m, over_place, descend_s, reach),
+        Segment(over_place, over_place, 3.0, stow),              # stow the arm
         Segment(over_place, home, transit_s, stow),
         Segment(home, home, 2.0, stow),
     ]

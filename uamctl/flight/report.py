@@ -29,18 +29,37 @@ def make_mission(name_or_file: str, config: FlightConfig):  # noqa: ANN201
     if name_or_file == "spiral":
         return missions.SpiralMission(alt)
     if name_or_file == "pick-and-place":
-        v = load_vehicle(config.vehicle_file or None)
-        p = v.payload
-        links = v.arm.links
-        reach = tuple(0.0 for _ in links)        # arm straight down
-        stow = tuple(lk.home_rad for lk in links)
-        reach_below = v.arm.mount_frd_m[2] + sum(lk.length_m for lk in links) + v.arm.gripper.length_m
-        top = p.pedestal_height_m + p.height_m
-        place = (p.position_ned_m[0], p.position_ned_m[1] + 1.0, 0.0)
-        return missions.pick_and_place(alt, p.position_ned_m, top, place, reach, stow, reach_below)
+        return pick_and_place_mission(config)
     if Path(name_or_file).suffix.lower() == ".csv":
         return missions.waypoint_file(name_or_file)
     raise ConfigError(f"--mission {name_or_file!r}: not one of {', '.join(missions.MISSION_NAMES)} and not a .csv waypoint file")
+
+
+def pick_and_place_mission(config: FlightConfig, transit_s: float = 6.0, descend_s: float = 5.0):  # noqa: ANN201
+    """Seed-style pick-and-place for the vehicle file's payload: the body positions that put the
+    tool centre point (arm straight down, from ``uamctl.model.kinematics``) at the payload's
+    centre, in the estimator's frame (its z = 0 is the body origin standing on its gear)."""
+    import numpy as np
+
+    from uamctl.model.kinematics import ArmGeometry, end_effector_pose
+
+    v = load_vehicle(config.vehicle_file or None)
+    p = v.payload
+    geom = ArmGeometry.from_vehicle(v)
+    reach = tuple(0.0 for _ in v.arm.links)
+    stow = tuple(lk.home_rad for lk in v.arm.links)
+    tcp = end_effector_pose(geom, np.zeros(len(reach))).position_frd_m
+    gear = v.landing_gear.height_m
+    center_z_true = -(p.pedestal_height_m + 0.5 * p.height_m)      # NED, ground at 0
+
+    def body_for(tcp_ned: tuple[float, float, float]) -> tuple[float, float, float]:
+        return (tcp_ned[0] - float(tcp[0]), tcp_ned[1] - float(tcp[1]), tcp_ned[2] - float(tcp[2]) + gear)
+
+    pick = body_for((p.position_ned_m[0], p.position_ned_m[1], center_z_true))
+    # put it down on the ground 1 m to the east of the pedestal, released 2 cm above it
+    place = body_for((p.position_ned_m[0], p.position_ned_m[1] + 1.0, -(0.5 * p.height_m + 0.02)))
+    return missions.pick_and_place_at(config.control.takeoff_altitude_m, pick, place, reach, stow,
+                                      transit_s=transit_s, descend_s=descend_s)
 
 
 def make_controller(config: FlightConfig):  # noqa: ANN201

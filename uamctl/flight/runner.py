@@ -15,7 +15,7 @@ import selectors
 import signal
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from uamctl.app_config import FlightConfig
 from uamctl.flight.core import Controller, FlightCore, Mission, RecordSink
@@ -51,6 +51,7 @@ class FlightResult:
     tracking: TrackingMetrics
     link: dict[str, float]
     duration_s: float
+    arm: dict[str, object] = field(default_factory=dict)
 
 
 def signing_from(config: FlightConfig) -> SigningConfig | None:
@@ -62,11 +63,15 @@ def signing_from(config: FlightConfig) -> SigningConfig | None:
 async def fly(config: FlightConfig, mission: Mission, controller: Controller | None, *,
               say: Callable[[str], None] | None = None, sink: RecordSink | None = None,
               handle_signals: bool = True, settle_s: float = 3.0,
-              on_core: Callable[[FlightCore], None] | None = None) -> FlightResult:
+              on_core: Callable[[FlightCore], None] | None = None, arm_bus: object | None = None,
+              stow_joints_rad: tuple[float, ...] | None = None, payload_mass_kg: float = 0.0,
+              grip_tick: int | None = None) -> FlightResult:
+    """Fly ``mission``; ``arm_bus`` (a set-up ``uamctl.dynamixel.arm_bus.ArmBus``) runs the arm."""
     loop = asyncio.get_running_loop()
     t_start = loop.time()
     core = FlightCore(config, mission, controller, loop.time(), signing=signing_from(config), sink=sink,
-                      say=say, unix_time_s=time.time())
+                      say=say, unix_time_s=time.time(), stow_joints_rad=stow_joints_rad,
+                      payload_mass_kg=payload_mass_kg)
     if on_core is not None:
         on_core(core)
     done = asyncio.Event()
@@ -81,6 +86,14 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
             done.set()
 
     cl = FixedRateLoop(config.control.rate_hz, tick, loop)
+    arm_runner = None
+    arm_task = None
+    if arm_bus is not None:
+        from uamctl.flight.arm import ArmRunner
+
+        arm_runner = ArmRunner(arm_bus, config.arm, core.arm_target, say, grip_tick=grip_tick)  # type: ignore[arg-type]
+        core.arm = arm_runner
+        arm_task = asyncio.create_task(arm_runner.run())
     installed = []
     if handle_signals:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -94,6 +107,9 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
         await done.wait()
     finally:
         cl.stop()
+        if arm_runner is not None and arm_task is not None:
+            arm_runner.stop()
+            await arm_task
         for sig in installed:
             loop.remove_signal_handler(sig)
         transport.close()
@@ -110,7 +126,11 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
     }
     for s in core.client.streams.streams.values():
         link[f"rate_hz.{s.name}"] = s.count / max(loop.time() - t_start, 1e-9) if s.count else 0.0
+    arm: dict[str, object] = {}
+    if arm_runner is not None:
+        arm = {"fault": arm_runner.fault or "", "cycles": arm_runner.stats.cycles, "timeouts": arm_runner.stats.timeouts,
+               "deadline_misses": arm_runner.stats.deadline_misses, "gripper_commands": arm_runner.stats.gripper_commands}
     m = core.manager
     return FlightResult(m.success, m.state.value, m.failure or (cl.last_error if cl.errors else ""),
                         tuple(core.events_seen), cl.timing(), metrics, link,
-                        loop.time() - t_start if math.isfinite(t_start) else 0.0)
+                        loop.time() - t_start if math.isfinite(t_start) else 0.0, arm)

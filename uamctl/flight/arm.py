@@ -1,0 +1,131 @@
+"""The arm beside the flight: one SYNC WRITE of goals + one SYNC READ of state per arm cycle.
+
+:class:`ArmRunner` is an asyncio task at ``arm.rate_hz`` (its own absolute-deadline grid, so a
+slow servo reply never delays the flight loop, which only reads the newest :class:`ArmState`).
+Goals come from the flight core (``core.arm_target()``: the mission's phase, the stowed pose
+outside the mission). The gripper is a separate write only when its command changes.
+
+Faults (``ArmBus.supervisor``: hardware error bits, over-temperature margin, servos missing for
+several cycles; or our own timeouts) never touch the flight: ``fault_action = "torque_off"``
+broadcasts Torque Enable 0 (ArmBus does it on a supervisor fault), ``"hold"`` stops sending new
+goals so each servo holds its last one — except after a hardware error or over-temperature,
+where ArmBus always cuts torque (a faulted servo is not trusted to hold). The flight manager is
+told through ``core.arm_fault`` and the mission continues and lands; a stowed arm is not
+required for PX4's landing.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from uamctl.app_config import ArmRuntimeConfig
+from uamctl.dynamixel.arm_bus import ArmBus, ArmState
+from uamctl.flight.missions import ArmTarget
+
+
+def grip_tick_for(vehicle: object, object_width_m: float, squeeze_m: float) -> int:
+    """Gripper goal that closes the fingers ``squeeze_m`` inside an object of ``object_width_m``:
+    enough position error to hold it, far from the stall torque that trips the overload
+    shutdown. The finger gap is linear in the servo angle between the vehicle's closed (gap 0)
+    and open (``max_opening_m``) ticks (as the SITL's gripper geometry)."""
+    g = vehicle.arm.gripper  # type: ignore[attr-defined]
+    gap = min(max(object_width_m - squeeze_m, 0.0), g.max_opening_m)
+    return round(g.closed_position_tick + (g.open_position_tick - g.closed_position_tick) * gap / g.max_opening_m)
+
+
+@dataclass
+class ArmStats:
+    cycles: int = 0
+    timeouts: int = 0
+    deadline_misses: int = 0
+    gripper_commands: int = 0
+
+
+class ArmRunner:
+    def __init__(self, bus: ArmBus, config: ArmRuntimeConfig, target: Callable[[], ArmTarget],
+                 say: Callable[[str], None] | None = None, *, grip_tick: int | None = None) -> None:
+        """``grip_tick``: gripper goal for "closed" on an object (see :func:`grip_tick_for`);
+        None = the vehicle's fully-closed tick (squeezing an object with it stalls the servo
+        into its overload shutdown within about a second)."""
+        self.bus = bus
+        self.grip_tick = grip_tick
+        self.config = config
+        self.target = target
+        self.say = say or (lambda _m: None)
+        self.state: ArmState | None = None
+        self.fault: str | None = None
+        self.stats = ArmStats()
+        self._gripper_closed: bool | None = None
+        self._consecutive_timeouts = 0
+        self._stop = asyncio.Event()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def _set_fault(self, reason: str) -> None:
+        if self.fault is None:
+            self.fault = reason
+            self.say(f"arm fault: {reason} → {'torque off' if self.config.fault_action == 'torque_off' else 'hold'}; the flight continues")
+
+    async def cycle(self) -> None:
+        """One arm cycle (also driven directly by lockstep tests)."""
+        await self._cycle()
+
+    async def _cycle(self) -> None:
+        tgt = self.target()
+        goals = None if self.fault is not None or tgt.joints_rad is None else tgt.joints_rad
+        if self.fault is None and tgt.gripper_closed is not None and tgt.gripper_closed != self._gripper_closed:
+            if tgt.gripper_closed and self.grip_tick is not None:
+                await self.bus.client.write_item(self.bus.geometry.gripper_id, "Goal Position", self.grip_tick)
+            else:
+                await self.bus.gripper(open_=not tgt.gripper_closed)
+            self._gripper_closed = tgt.gripper_closed
+            self.stats.gripper_commands += 1
+        state = await self.bus.cycle(goals)
+        self.state = state
+        self.stats.cycles += 1
+        if state.missing_ids:
+            self._consecutive_timeouts += 1
+            self.stats.timeouts += 1
+        else:
+            self._consecutive_timeouts = 0
+        if self.bus.fault is not None:
+            self._set_fault(self.bus.fault)
+        elif self._consecutive_timeouts >= self.config.max_consecutive_timeouts:
+            self._set_fault(f"servo(s) {', '.join(map(str, state.missing_ids))} not answering")
+            if self.config.fault_action == "torque_off":
+                await self.bus.torque_off()
+        hot = [t for t in state.temperature_c if math.isfinite(t) and t > self.config.max_temperature_c]
+        if hot and self.fault is None:
+            self._set_fault(f"servo temperature {max(hot):.0f} °C above {self.config.max_temperature_c:.0f} °C")
+            if self.config.fault_action == "torque_off":
+                await self.bus.torque_off()
+
+    async def run(self) -> None:
+        loop = asyncio.get_running_loop()
+        period = 1.0 / self.config.rate_hz
+        t0 = loop.time()
+        k = 0
+        while not self._stop.is_set():
+            try:
+                await asyncio.wait_for(self._cycle(), self.config.timeout_s * 4 + 0.05)
+            except (TimeoutError, ConnectionError, OSError) as exc:
+                self.stats.timeouts += 1
+                self._consecutive_timeouts += 1
+                if self._consecutive_timeouts >= self.config.max_consecutive_timeouts:
+                    self._set_fault(f"servo bus: {type(exc).__name__} {exc}".strip())
+            k += 1
+            due = t0 + k * period
+            now = loop.time()
+            if due <= now:
+                skip = int((now - due) / period) + 1
+                self.stats.deadline_misses += skip
+                k += skip
+                due = t0 + k * period
+            try:
+                await asyncio.wait_for(self._stop.wait(), due - now)
+            except TimeoutError:
+                pass
