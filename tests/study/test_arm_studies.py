@@ -122,3 +122,15 @@ def test_seed004_short(short_ctx):
     assert set(r.metrics["noise"]) == {"abstgsmc", "ansmc", "pid"}
     head = r.tables[0]
     assert [row[1] for row in head.rows] == [1.5, 3.0, math.inf]
+
+
+def test_seed004_takes_tuned_gains_from_a_gains_file(tmp_path):
+    from uamctl.tune.gains_file import write_gains_file
+
+    path = tmp_path / "tuned.toml"
+    write_gains_file(path, "arm", "pid", {"kp": 20.0, "ki": 1.0, "kd": 1.0})
+    ctx = StudyContext(out_dir=tmp_path, duration_scale=0.05, make_figures=False, gains_path=path)
+    r = get_study("seed004-arm").run(ctx)
+    assert set(r.metrics["noise"]) == {"abstgsmc", "ansmc", "pid", "pid (gains file)"}
+    assert r.metrics["noise_free"]["pid (gains file)"]["rms_joint1"] != r.metrics["noise_free"]["pid"]["rms_joint1"]
+    assert not r.non_finite()

@@ -18,6 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--scale", type=float, default=1.0, help="fraction of the paper's duration to run (0-1], for quick looks")
     p.add_argument("--no-figures", action="store_true", help="skip PNG figures")
+    p.add_argument("--gains", type=Path, help="gains TOML (e.g. from 'uamctl tune'): arm studies add rows for its [arm.LAW] tables")
     p.set_defaults(func=run)
 
 
@@ -32,7 +33,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         studies = [get_study(n) for n in names]
-        ctx = StudyContext(out_dir=args.out, seed=args.seed, duration_scale=args.scale, make_figures=not args.no_figures)
+        ctx = StudyContext(out_dir=args.out, seed=args.seed, duration_scale=args.scale, make_figures=not args.no_figures,
+                           gains_path=getattr(args, "gains", None))
     except (KeyError, ValueError) as exc:
         raise ConfigError(str(exc).strip("'\"")) from None
     results = []

@@ -71,17 +71,27 @@ class Seed004Arm:
         res = StudyResult(self.name, self.title,
                           "seed 004 (Stewart platform, simulation with measurement noise variance 0.0005 at 5 ms): "
                           "tracking error to zero in < 1.5 s (proposed), 3 s (ANSMC), never (PID)")
+        laws: dict[str, tuple[str, dict]] = {law: (law, {}) for law in LAWS}
+        if ctx.gains_path is not None:
+            import tomllib
+
+            from uamctl.tune.gains_file import load_arm_gains
+
+            for law, table in tomllib.loads(ctx.gains_path.read_text()).get("arm", {}).items():
+                if law in LAWS:
+                    g = load_arm_gains(ctx.gains_path, law)  # validated
+                    laws[f"{law} (gains file)"] = (law, {f: getattr(g, f) for f in table})
         traces = {}
         sigma = math.sqrt(NOISE_VAR_RAD2)
         for cond in ("noise", "noise_kf_position", "noise_free"):
             traces[cond] = {}
-            for law in LAWS:
+            for law, (law_name, gains) in laws.items():
                 if cond != "noise_free":
                     measure = _noise(np.random.default_rng(ctx.seed), sigma)
                     est = KalmanVelocity(3, KalmanOptions(measurement_var=NOISE_VAR_RAD2))
                 else:
                     measure, est = None, None  # type: ignore[assignment]
-                tr = run_arm(make_arm_law(law, model), plant, sinusoid, duration, q0_rad=q0, measure=measure, estimator=est,
+                tr = run_arm(make_arm_law(law_name, model, gains), plant, sinusoid, duration, q0_rad=q0, measure=measure, estimator=est,
                              filtered_position=cond == "noise_kf_position")
                 traces[cond][law] = tr
                 ct = np.atleast_1d(convergence_time(tr.t_s, tr.error_rad, BAND_RAD))
@@ -97,9 +107,9 @@ class Seed004Arm:
                 half = tr.t_s >= tr.t_s[-1] / 2
                 res.put(cond, law, "steady_rms_second_half", float(np.sqrt(np.mean(tr.error_rad[half] ** 2))))
         rows = []
-        for law in LAWS:
+        for law, (law_name, _g) in laws.items():
             n, k, f = (res.metrics[c][law] for c in ("noise", "noise_kf_position", "noise_free"))
-            rows.append((law, SEED004_CONVERGENCE_S[law], n[CT], k[CT], k["convergence_time_s_band_0.01"], f[CT],
+            rows.append((law, SEED004_CONVERGENCE_S[law_name] if law == law_name else "—", n[CT], k[CT], k["convergence_time_s_band_0.01"], f[CT],
                          n["steady_rms_second_half"], k["steady_rms_second_half"],
                          float(sum(k[f"iadu_joint{j}"] for j in (1, 2, 3)))))
         res.tables.append(Table(
@@ -117,10 +127,10 @@ class Seed004Arm:
             ("law", *[f"t_conv {j} (s)" for j in (1, 2, 3)], *[f"RMS {j} (rad)" for j in (1, 2, 3)],
              *[f"IADU {j} (N·m)" for j in (1, 2, 3)]),
             tuple((law, *[res.metrics["noise"][law][f"{k}_joint{j}"] for k in ("convergence_time_s", "rms", "iadu")
-                          for j in (1, 2, 3)]) for law in LAWS)))
+                          for j in (1, 2, 3)]) for law in laws)))
         for cond in ("noise", "noise_kf_position", "noise_free"):
             n = res.metrics[cond]
-            order = sorted(LAWS, key=lambda k: n[k][CT])
+            order = sorted(laws, key=lambda k: n[k][CT])
             res.notes.append(f"{cond}: convergence into {BAND_RAD} rad " + ", ".join(f"{k} {n[k][CT]:.3g} s" for k in order)
                              + " (the paper: abstgsmc < 1.5 s, ansmc 3 s, pid never).")
         raw = res.metrics["noise"]

@@ -21,6 +21,8 @@ class StudyContext:
     # 1.0 = the paper's full duration; tests run reduced lengths (e.g. 0.05).
     duration_scale: float = 1.0
     make_figures: bool = True
+    # a gains TOML (e.g. written by ``uamctl tune``): studies that support it add its laws' rows
+    gains_path: Path | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.duration_scale <= 1.0:
