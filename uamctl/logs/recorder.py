@@ -23,7 +23,7 @@ import time
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import BinaryIO
+from typing import BinaryIO, cast
 
 from uamctl.config.schema import param
 from uamctl.logs.ulog_writer import (
@@ -57,7 +57,7 @@ class RecorderStats:
 class _BackgroundSink:
     def __init__(self, out: BinaryIO | str, config: RecorderConfig, name: str) -> None:
         self._own = isinstance(out, (str, os.PathLike))
-        self._fh: BinaryIO = open(out, "wb") if self._own else out  # type: ignore[arg-type]  # noqa: SIM115
+        self._fh: BinaryIO = cast(BinaryIO, open(out, "wb")) if isinstance(out, (str, os.PathLike)) else out  # noqa: SIM115
         self.config = config
         self.stats = RecorderStats()
         self._q: deque[bytes] = deque()

@@ -24,7 +24,7 @@ _MAX_TS_US = 4_102_444_800 * 1_000_000
 _MAX_STEP_US = 24 * 3600 * 1_000_000
 
 
-def frame_length(buf: bytes | memoryview, pos: int) -> int | None:
+def frame_length(buf: bytes | bytearray | memoryview, pos: int) -> int | None:
     """Length of the MAVLink frame starting at ``pos`` from its header, or None if not a frame start."""
     if pos + 3 > len(buf):
         return None
@@ -126,7 +126,7 @@ def read_tlog(source: str | os.PathLike[str] | BinaryIO | bytes) -> TlogFile:
         msgs = codec.decode(frame)
         if len(msgs) == 1:
             out.records.append(TlogRecord(ts, frame, msgs[0]))
-            decoded_ids.add(msgs[0].get_msgId())
+            decoded_ids.add(_message_id(frame))
         else:
             mid = _message_id(frame)
             failed[mid] = failed.get(mid, 0) + 1

@@ -51,7 +51,9 @@ def _typed_value(key: str, value: InfoValue) -> tuple[str, bytes]:
             data = str(raw).encode("utf-8")
             return f"char[{len(data)}]", data
         if type_name.startswith("uint8_t["):
-            data = bytes(raw)  # type: ignore[arg-type]
+            if not isinstance(raw, (bytes, bytearray)):
+                raise TypeError(f"info {key}: uint8_t[] needs bytes, got {type(raw).__name__}")
+            data = bytes(raw)
             return f"uint8_t[{len(data)}]", data
         if type_name not in uf.BASIC_TYPES:
             raise ValueError(f"info {key}: unknown type {type_name!r}")

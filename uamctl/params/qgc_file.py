@@ -62,8 +62,8 @@ def parse_params_text(text: str, source: str = "<params>", *, allow_unknown: boo
             lines = parse_qgc_params(text)
         except ParamError as exc:
             raise ParamError(f"{source}: {exc}") from None
-        entries = tuple(ParamEntry(x.name, x.value, x.type, x.line_no, x.vehicle_id, x.component_id) for x in lines)
-        return ParamsFile(source, entries, header)
+        return ParamsFile(source, tuple(ParamEntry(x.name, x.value, x.type, x.line_no, x.vehicle_id, x.component_id)
+                                        for x in lines), header)
     known_lines = []
     unknown: list[ParamEntry] = []
     for line_no, raw in enumerate(text.splitlines(), start=1):
@@ -83,7 +83,7 @@ def parse_params_text(text: str, source: str = "<params>", *, allow_unknown: boo
         if u.name in names:
             raise ParamError(f"{source}: line {u.line_no}: {u.name} set twice")
         names.add(u.name)
-    return ParamsFile(source, tuple(sorted(entries + unknown, key=lambda e: e.line_no)), header)
+    return ParamsFile(source, tuple(sorted([*entries, *unknown], key=lambda e: e.line_no)), header)
 
 
 def _parse_unknown(fields: list[str], line_no: int, source: str) -> ParamEntry:

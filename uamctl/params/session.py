@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from uamctl.params.client import (
     ListFinished,
@@ -20,6 +20,9 @@ from uamctl.params.client import (
 from uamctl.params.compare import diff_line, differences
 from uamctl.params.qgc_file import format_params, load_params_file, write_params_file
 
+if TYPE_CHECKING:
+    from uamctl.link.transport import LinkTransport
+
 
 class SessionError(RuntimeError):
     """The vehicle did not answer as the protocol requires (not our bug, not the user's file)."""
@@ -29,7 +32,7 @@ class _Session:
     def __init__(self, client: ParamClient) -> None:
         self.client = client
         self.queue: asyncio.Queue[ParamEvent] = asyncio.Queue()
-        self.link = None
+        self.link: LinkTransport | None = None
 
     def on_events(self, events: list) -> None:  # type: ignore[type-arg]
         for e in events:

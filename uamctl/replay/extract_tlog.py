@@ -14,6 +14,8 @@ degrees, bearing as the desired yaw).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +32,7 @@ EARTH_RADIUS_M = 6378137.0
 _TYPE_MASK_IGNORE_POS = 0b111
 
 
-def _autopilot_heartbeats(tlog: TlogFile) -> list[tuple[int, object]]:
+def _autopilot_heartbeats(tlog: TlogFile) -> list[tuple[int, Any]]:
     return [(ts, m) for ts, m in tlog.messages("HEARTBEAT")
             if m.autopilot != MAV_AUTOPILOT_INVALID and m.type not in (6, 18, 26, 27)]  # not GCS/onboard/gimbal/ADSB
 
@@ -88,7 +90,7 @@ def from_tlog(tlog: TlogFile) -> FlightData:
     f.time_origin_us = int(t0_ms * 1000 + offset_us)
     f.time_origin_is_unix = True
 
-    def t_of_boot(ms: np.ndarray) -> np.ndarray:
+    def t_of_boot(ms: Sequence[int] | np.ndarray) -> np.ndarray:
         return (np.asarray(ms, dtype=np.float64) - t0_ms) / 1000.0
 
     # Messages without time_boot_ms (HEARTBEAT, NAV_CONTROLLER_OUTPUT) take the time_boot_ms of
@@ -120,7 +122,7 @@ def from_tlog(tlog: TlogFile) -> FlightData:
                 out.append(m)
         return out
 
-    def signal(name: str, msgs: list, cols: dict[str, list[float]], times: np.ndarray) -> Signal | None:
+    def signal(name: str, msgs: list, cols: dict[str, Any], times: np.ndarray) -> Signal | None:
         if not msgs:
             return None
         vals = np.column_stack([np.asarray(v, dtype=float) for v in cols.values()])

@@ -52,6 +52,25 @@ def _vec(t: TopicData, prefix: str, n: int, scalar_names: tuple[str, ...] = ()) 
     return None
 
 
+def _fields(log: ULogFile, name: str, spec: dict[str, int], f: FlightData) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+    """Timestamps and (N, n) float arrays of a topic's fields, or None (noted) if any is missing."""
+    t = log.topic(name)
+    if t is None or not len(t):
+        return None
+    out: dict[str, np.ndarray] = {}
+    missing = []
+    for field_name, n in spec.items():
+        v = t.vector(field_name, n)
+        if v is None:
+            missing.append(field_name)
+        else:
+            out[field_name] = v
+    if missing:
+        f.note(f"{name} lacks {', '.join(missing)} (written by another uamctl version?): not used")
+        return None
+    return t.timestamp_us, out
+
+
 def _origin(log: ULogFile, names: tuple[str, ...], flight: FlightData) -> int:
     firsts = []
     scratch = FlightData(source="", path="")
@@ -160,18 +179,20 @@ def from_px4_ulog(log: ULogFile) -> FlightData:
         f.note("vehicle_attitude not logged: attitude laws cannot be replayed")
 
     av = log.topic("vehicle_angular_velocity")
-    if av is not None and av.vector("xyz", 3) is not None:
-        w = av.vector("xyz", 3)
+    w = av.vector("xyz", 3) if av is not None else None
+    roll_r = _col(att, "rollspeed") if att is not None else None
+    pitch_r = _col(att, "pitchspeed") if att is not None else None
+    yaw_r = _col(att, "yawspeed") if att is not None else None
+    if av is not None and w is not None:
         f.angular_velocity = make_signal("vehicle_angular_velocity", av.timestamp_us,
                                          {"p": w[:, 0], "q": w[:, 1], "r": w[:, 2]}, f)
         dw = av.vector("xyz_derivative", 3)
         if dw is not None:
             f.angular_acceleration = make_signal("vehicle_angular_velocity", av.timestamp_us,
                                                  {"dp": dw[:, 0], "dq": dw[:, 1], "dr": dw[:, 2]}, f)
-    elif att is not None and all(k in att.data for k in ("rollspeed", "pitchspeed", "yawspeed")):
+    elif att is not None and roll_r is not None and pitch_r is not None and yaw_r is not None:
         f.note("vehicle_angular_velocity not logged: body rates from vehicle_attitude (older layout)")
-        f.angular_velocity = make_signal("vehicle_attitude", att.timestamp_us,
-                                         {"p": _col(att, "rollspeed"), "q": _col(att, "pitchspeed"), "r": _col(att, "yawspeed")}, f)
+        f.angular_velocity = make_signal("vehicle_attitude", att.timestamp_us, {"p": roll_r, "q": pitch_r, "r": yaw_r}, f)
     else:
         f.note("no body rates logged (vehicle_angular_velocity): attitude laws cannot be replayed")
 
@@ -216,8 +237,8 @@ def _position_setpoints(log: ULogFile, f: FlightData) -> None:
             f.note(f"{src}: {100 * nan_rows.mean():.0f} % of setpoints leave a position axis uncontrolled (NaN, "
                    "e.g. velocity-controlled takeoff/landing): those samples are left out of position metrics")
     lps = log.topic("vehicle_local_position_setpoint")
-    if lps is not None and lps.vector("thrust", 3) is not None:
-        thr = lps.vector("thrust", 3)
+    thr = lps.vector("thrust", 3) if lps is not None else None
+    if lps is not None and thr is not None:
         hover, where = _hover_thrust(log)
         a = GRAVITY_M_S2 * thr / hover
         a[:, 2] += GRAVITY_M_S2
@@ -257,9 +278,10 @@ def _attitude_setpoints(log: ULogFile, f: FlightData) -> None:
     if f.attitude_setpoint is None:
         f.note("no attitude setpoint logged (vehicle_attitude_setpoint): no attitude tracking metrics")
     r = log.topic("vehicle_rates_setpoint")
-    if r is not None and all(k in r.data for k in ("roll", "pitch", "yaw")):
+    rates = _vec(r, "", 0, ("roll", "pitch", "yaw")) if r is not None else None
+    if r is not None and rates is not None:
         f.rate_setpoint = make_signal("vehicle_rates_setpoint", r.timestamp_us,
-                                      {"p": _col(r, "roll"), "q": _col(r, "pitch"), "r": _col(r, "yaw")}, f)
+                                      {"p": rates[:, 0], "q": rates[:, 1], "r": rates[:, 2]}, f)
 
 
 def from_uamctl_ulog(log: ULogFile) -> FlightData:
@@ -269,33 +291,38 @@ def from_uamctl_ulog(log: ULogFile) -> FlightData:
     f.time_origin_is_unix = f.time_origin_us > UNIX_EPOCH_THRESHOLD_US
     f.duration_s = max(0.0, (int(log.last_timestamp_us) - f.time_origin_us) / 1e6)
     _epoch_note(f)
-    st = log.topic("uam_estimated_state")
+    st = _fields(log, "uam_estimated_state", {"position_ned_m": 3, "velocity_ned_m_s": 3, "q_wxyz": 4,
+                                               "angular_velocity_frd_rad_s": 3}, f)
     if st is None:
-        f.note("uam_estimated_state not logged: nothing to replay")
+        f.note("no usable uam_estimated_state: nothing to replay")
     else:
-        p, v = st.vector("position_ned_m", 3), st.vector("velocity_ned_m_s", 3)
-        q, w = st.vector("q_wxyz", 4), st.vector("angular_velocity_frd_rad_s", 3)
-        ts = st.timestamp_us
+        ts, c = st
+        p, v, q, w = c["position_ned_m"], c["velocity_ned_m_s"], c["q_wxyz"], c["angular_velocity_frd_rad_s"]
         f.position = make_signal("uam_estimated_state", ts, {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2],
                                                              "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2]}, f)
         f.attitude = make_signal("uam_estimated_state", ts, {"qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3]}, f)
         f.angular_velocity = make_signal("uam_estimated_state", ts, {"p": w[:, 0], "q": w[:, 1], "r": w[:, 2]}, f)
-    ref = log.topic("uam_reference")
+    ref = _fields(log, "uam_reference", {"position_ned_m": 3, "velocity_ned_m_s": 3, "acceleration_ned_m_s2": 3,
+                                         "yaw_rad": 1}, f)
     if ref is not None:
-        p, v, a = ref.vector("position_ned_m", 3), ref.vector("velocity_ned_m_s", 3), ref.vector("acceleration_ned_m_s2", 3)
-        f.position_setpoint = make_signal("uam_reference", ref.timestamp_us, {
+        ts, c = ref
+        p, v, a = c["position_ned_m"], c["velocity_ned_m_s"], c["acceleration_ned_m_s2"]
+        f.position_setpoint = make_signal("uam_reference", ts, {
             "x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2],
-            "ax": a[:, 0], "ay": a[:, 1], "az": a[:, 2], "yaw": ref.data["yaw_rad"].astype(float)}, f)
+            "ax": a[:, 0], "ay": a[:, 1], "az": a[:, 2], "yaw": c["yaw_rad"][:, 0]}, f)
     else:
-        f.note("uam_reference not logged: no position tracking metrics")
-    cmd = log.topic("uam_command")
+        f.note("no usable uam_reference: no position tracking metrics")
+    cmd = _fields(log, "uam_command", {"q_wxyz": 4, "body_rate_frd_rad_s": 3, "thrust_norm": 1, "kind": 1}, f)
     if cmd is not None:
-        att = cmd.data["kind"] == 0
-        q, w = cmd.vector("q_wxyz", 4)[att], cmd.vector("body_rate_frd_rad_s", 3)[att]
-        ts = cmd.timestamp_us[att]
-        f.attitude_setpoint = make_signal("uam_command", ts, {"qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3]}, f)
+        ts, c = cmd
+        att = c["kind"][:, 0] == 0
+        q, w, ts = c["q_wxyz"][att], c["body_rate_frd_rad_s"][att], ts[att]
+        if np.isfinite(q).any():
+            f.attitude_setpoint = make_signal("uam_command", ts, {"qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3]}, f)
         f.rate_setpoint = make_signal("uam_command", ts, {"p": w[:, 0], "q": w[:, 1], "r": w[:, 2]}, f)
-        f.thrust_setpoint = make_signal("uam_command", ts, {"thrust": cmd.data["thrust_norm"][att].astype(float)}, f)
+        f.thrust_setpoint = make_signal("uam_command", ts, {"thrust": c["thrust_norm"][att, 0]}, f)
+    if f.attitude_setpoint is None:
+        f.note("no attitude setpoint in uam_command (body-rate commands only): no attitude tracking metrics")
     mode = log.topic("uam_mode")
     if mode is not None:
         keep = clean_times("uam_mode", mode.timestamp_us, f)

@@ -36,7 +36,7 @@ class AxisMetrics:
 def stretches(t: np.ndarray, valid: np.ndarray, max_gap_s: float, breaks_s: Sequence[float] = ()) -> list[np.ndarray]:
     """Index arrays of contiguous valid samples (≥ 2 samples, no step > max_gap_s, none across a
     time in ``breaks_s``: a discontinuity of the estimate)."""
-    out = []
+    out: list[np.ndarray] = []
     idx = np.flatnonzero(valid)
     if idx.size < 2:
         return out

@@ -8,6 +8,7 @@ data allow (see :mod:`uamctl.replay.flight`).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -57,7 +58,7 @@ def resolve_laws(names: Sequence[str]) -> list[LawSpec]:
             table, make = (POSITION_LAWS, make_position_law) if k == "position" else (ATTITUDE_LAWS, make_attitude_law)
             if name not in table:
                 raise ConfigError(f"unknown {k} law {name!r} (known: {', '.join(table)})")
-            specs.append(LawSpec(k, name, lambda make=make, name=name: make(name)))
+            specs.append(LawSpec(k, name, functools.partial(make, name)))
     return specs
 
 

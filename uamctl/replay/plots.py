@@ -64,12 +64,13 @@ def write_plots(result: ReplayResult, out_dir: str | os.PathLike[str]) -> list[s
     if f.attitude is not None:
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 7))
         e = _euler_deg(f.attitude.values)
-        esp = _euler_deg(f.attitude_setpoint.values) if f.attitude_setpoint is not None else None
+        asp = f.attitude_setpoint
+        esp = _euler_deg(asp.values) if asp is not None else None
         for j, (ax, a) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
             _shade_modes(ax, result, j == 0)
             ax.plot(f.attitude.t_s, e[:, j], label="flown", lw=1.2)
-            if esp is not None:
-                ax.step(f.attitude_setpoint.t_s, esp[:, j], where="post", label="setpoint", lw=1, ls="--")
+            if esp is not None and asp is not None:
+                ax.step(asp.t_s, esp[:, j], where="post", label="setpoint", lw=1, ls="--")
             ax.set_ylabel(f"{a} [deg]")
         axes[0].legend(loc="lower right", fontsize=8)
         axes[-1].set_xlabel("time [s]")
