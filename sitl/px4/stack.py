@@ -451,6 +451,10 @@ class Px4Stack:
 
     def _fill_invalid_axes(self, sp: Setpoint) -> Setpoint:
         """PX4's failsafe setpoint for axes with no usable setpoint/state (hover in place / level)."""
+        isf = math.isfinite
+        sp_p, sp_v, sp_a, st_p, st_v = sp.position, sp.velocity, sp.acceleration, self._pos, self._vel
+        if all((isf(sp_p[i]) and isf(st_p[i])) or (isf(sp_v[i]) and isf(st_v[i])) or isf(sp_a[i]) for i in range(3)):
+            return sp
         pos, vel, acc = list(sp.position), list(sp.velocity), list(sp.acceleration)
         changed = False
         for i in range(3):
