@@ -266,3 +266,29 @@ def test_do_reposition_flies_hold_point(make_sim) -> None:
     sim.run(9.0)
     assert sim.pos == pytest.approx([4.0, 0.0, -4.0], abs=0.15)
     assert _euler(sim.q)[2] == pytest.approx(0.5, abs=0.03)
+
+
+def test_stabilized_and_altitude_modes_with_sticks(make_sim) -> None:
+    sim = make_sim()
+    t_h = hover_thrust_of(sim)
+    sim.rc = (0.0, 0.0, 0.0, 0.0)
+    sim.run(0.3)
+    assert sim.command(SET_MODE, 1, 7, 0) == 0          # STABILIZED
+    sim.run(0.2)
+    assert sim.command(ARM, 1.0) == 0                   # throttle low: allowed
+    throttle = (1.1 * t_h - 0.08) / 0.92               # MPC_MANTHR_MIN + (MPC_THR_MAX − min)·stick
+    sim.rc = (0.0, 0.0, 0.0, throttle)
+    sim.run(3.0)
+    assert -sim.pos[2] > 0.5
+    sim.rc = (0.5, 0.0, 0.0, throttle)                  # half roll stick: half of MPC_MAN_TILT_MAX
+    sim.run(1.5)
+    assert _euler(sim.q)[0] == pytest.approx(0.5 * math.radians(35.0), abs=0.03)
+    sim.rc = (0.0, 0.0, 0.0, throttle)
+    sim.run(1.0)
+    assert sim.command(SET_MODE, 1, 2, 0) == 0          # ALTCTL: centred throttle holds altitude
+    sim.rc = (0.0, 0.0, 0.0, 0.5)
+    sim.run(4.0)
+    z0 = sim.pos[2]
+    sim.run(3.0)
+    assert sim.pos[2] == pytest.approx(z0, abs=0.15)
+    assert abs(sim.vel[2]) < 0.15
