@@ -404,7 +404,7 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
     plant = Plant(vehicle, timestep_s=options.physics_dt_s, seed=options.seed, disturbances=disturbances)
     sensors = sensors if sensors is not None else make_sensors(vehicle, params, options.seed)
     stack = stack if stack is not None else make_stack(vehicle, params)
-    tel = VehicleTelemetry()
+    tel = VehicleTelemetry(battery_cells=vehicle.battery.cells, battery_capacity_mah=vehicle.battery.capacity_mah)
     sim = Simulator(plant, stack, sensors, telemetry=tel, servo_bus=None,
                     timing=SimTiming(physics_dt_s=options.physics_dt_s))
     servo_host = None
@@ -455,6 +455,13 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
         if servo_host is not None:
             servo_host.stop()
         raise
+    # PX4 announces every parameter change on every link (a set over the API link shows in QGC).
+    servers = [ep.server for ep in sim.endpoints]
+
+    def announce(name: str, _value: float | int) -> None:
+        for server in servers:
+            server.announce_param(name)
+    params.add_listener(announce)
     control = SimControl(sim, links)
     runtime = SitlRuntime(sim, control, params, links, servo_host)
     try:

@@ -185,6 +185,8 @@ class Px4MavlinkServer:
         self._param_due_s = math.inf
         self._param_target = (0, 0)
         self._home_alt_m = math.nan
+        self._setting_param: str | None = None
+        self._announce: list[str] = []
         self._rebuild_streams(now_s)
         self._handlers: dict[int, Callable[[M.MAVLink_message, float], None]] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._on_heartbeat,
@@ -223,6 +225,8 @@ class Px4MavlinkServer:
 
     def next_deadline(self) -> float:
         due = min(self._heartbeat_due_s, self._param_due_s)
+        if self._announce:
+            return -math.inf
         if self._statustext:
             due = min(due, self._statustext_due_s)
         for s in self._streams.values():
@@ -245,6 +249,13 @@ class Px4MavlinkServer:
             self._statustext_due_s = now_s
         if now_s >= self._param_due_s:
             self._param_burst(now_s)
+        if self._announce:
+            names = self.params.names()
+            index = {n: i for i, n in enumerate(names)} if len(self._announce) > 1 else None
+            for name in self._announce:
+                i = index[name] if index is not None else list(names).index(name)
+                self._send(self._param_value(name, i, len(names)), now_s)
+            self._announce.clear()
         status = cv = None
         for s in self._streams.values():
             if now_s < s.next_due_s:
@@ -259,6 +270,14 @@ class Px4MavlinkServer:
             s.next_due_s += interval
             if s.next_due_s <= now_s:
                 s.next_due_s = now_s + interval
+
+    def announce_param(self, name: str) -> None:
+        """A parameter changed (on another link or inside the SITL): send its PARAM_VALUE.
+
+        The link whose PARAM_SET caused the change answers with its own echo instead.
+        """
+        if name != self._setting_param and name not in self._announce:
+            self._announce.append(name)
 
     def queue_statustext(self, severity: Severity | int, text: str) -> None:
         """Queue a STATUSTEXT on this link (the 20 Hz STATUSTEXT stream sends it)."""
@@ -679,7 +698,11 @@ class Px4MavlinkServer:
             self.stats.param_errors += 1
             self._statustexts([(Severity.ERROR, f"[pm] unknown param: {name}")])
             return
-        result = self.params.set(name, pp.decode_set_value(msg.param_value, msg.param_type), msg.param_type)
+        self._setting_param = name
+        try:
+            result = self.params.set(name, pp.decode_set_value(msg.param_value, msg.param_type), msg.param_type)
+        finally:
+            self._setting_param = None
         if not result.ok:
             # PX4 answers a refused PARAM_SET with a text only; the client's retry times out.
             self.stats.param_errors += 1

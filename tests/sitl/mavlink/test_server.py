@@ -466,3 +466,23 @@ def test_stack_exception_on_wire_input_is_counted_and_reported(make_rig):
     assert rig.server.stats.handler_errors == 1
     assert "ZeroDivisionError" in rig.server.stats.last_handler_error
     assert statustexts(rig.run(0.1)) == [(2, "SITL internal error on COMMAND_LONG: ZeroDivisionError")]
+
+
+def test_param_change_announced_on_other_links_not_echoed_twice(make_rig):
+    a, b = make_rig(), make_rig()
+    b.server.params = a.server.params = a.params
+    a.params.listeners = [a.server.announce_param, b.server.announce_param]
+    orig_set = a.params.set
+
+    def set_and_notify(name, value, t):
+        r = orig_set(name, value, t)
+        if r.ok:
+            for fn in a.params.listeners:
+                fn(name)
+        return r
+    a.params.set = set_and_notify
+    out_a = _param_values(a.send(M.MAVLink_param_set_message(1, 1, b"MPC_THR_HOVER", 0.4, 9)) + a.run(0.05))
+    assert len(out_a) == 1 and out_a[0].param_value == pytest.approx(0.4)
+    assert b.server.next_deadline() == -math.inf
+    out_b = _param_values(b.run(0.05))
+    assert [(p.param_id, round(p.param_value, 6)) for p in out_b] == [("MPC_THR_HOVER", 0.4)]

@@ -48,6 +48,15 @@ def test_link_cut_offboard_loss_hold_resume_and_param_change():
         sim, stack = rt.sim, rt.sim.stack
         client.target = rt.links["api"].local_address
         received: list = []
+        gcs.setblocking(False)
+        gcs_parser, on_gcs = M.MAVLink(None), []
+
+        def drain_gcs() -> None:
+            while True:
+                try:
+                    on_gcs.extend(gcs_parser.parse_buffer(gcs.recv(65535)) or [])
+                except BlockingIOError:
+                    return
 
         def fly(duration_s: float) -> None:
             end = sim.time_s + duration_s
@@ -56,6 +65,7 @@ def test_link_cut_offboard_loss_hold_resume_and_param_change():
                     0, 1, 1, 1, 2552, 0.0, 0.0, -2.0, 0, 0, 0, 0, 0, 0, 0.0, 0.0))
                 sim.step_until(sim.time_s + 0.05)
                 received.extend(client.recv())
+                drain_gcs()
 
         def nav_after(duration_s: float, want: int) -> float | None:
             t0 = sim.time_s
@@ -94,7 +104,9 @@ def test_link_cut_offboard_loss_hold_resume_and_param_change():
         client.send(M.MAVLink_param_set_message(1, 1, b"COM_OF_LOSS_T", 0.3, 9))
         fly(1.0)
         echo = [m for m in received if m.get_type() == "PARAM_VALUE" and m.param_id == "COM_OF_LOSS_T"]
-        assert echo and echo[-1].param_value == pytest.approx(0.3)
+        assert len(echo) == 1 and echo[-1].param_value == pytest.approx(0.3)
+        # ... and announced on the GCS link, as PX4 does for every parameter change.
+        assert [m.param_value for m in on_gcs if m.get_type() == "PARAM_VALUE"] == [pytest.approx(0.3)]
         rt.control.link_cut("api")              # for good
         t_loss2 = nav_after(2.0, NavState.AUTO_LOITER)
         assert t_loss2 is not None and 0.3 <= t_loss2 <= 0.55

@@ -146,17 +146,27 @@ def test_offboard_loss_when_client_dies_falls_back_to_hold(sitl):
                 break
         assert gcs.flightmode == "OFFBOARD" and hb.base_mode & 128
         client.kill()
+        # SITL time through the control channel: under CPU load the SITL may lag the wall clock.
+        t_kill_sitl = p.control_cmd(cmd="status")["result"]["time_s"]
         t_kill = time.monotonic()
         while True:
+            st = p.control_cmd(cmd="status")["result"]
+            if st["nav_state"] != 14:
+                t_fallback_sitl = st["time_s"]
+                break
+            assert time.monotonic() - t_kill < 10, "no fallback after the client died"
+            time.sleep(0.02)
+        # COM_OF_LOSS_T 1 s after the last setpoint + the 10 Hz check period.
+        assert 0.9 < t_fallback_sitl - t_kill_sitl < 1.0 + 0.1 + 0.1
+        while True:
             hb = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=3)
+            assert time.monotonic() - t_kill < 12, "HEARTBEAT never showed the fallback"
             if hb is not None and hb.get_srcComponent() == 1 and gcs.flightmode != "OFFBOARD":
                 break
-            assert time.monotonic() - t_kill < 5, "no fallback after the client died"
         # No RC: COM_OBL_RC_ACT 0 (Position) cannot run -> Hold; failsafe -> CRITICAL; still armed.
         assert gcs.flightmode == "LOITER"
         assert hb.custom_mode == (4 << 16) | (3 << 24) and hb.base_mode == 157
         assert hb.system_status == mavutil.mavlink.MAV_STATE_CRITICAL
-        assert time.monotonic() - t_kill < 1.0 + 0.1 + 1.5    # COM_OF_LOSS_T + check period + heartbeat period
         # Land from the ground station and see the auto-disarm.
         gcs.target_system, gcs.target_component = 1, 1
         gcs.set_mode_px4("LAND", None, None)

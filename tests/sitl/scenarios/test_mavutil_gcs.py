@@ -107,7 +107,13 @@ def test_modes_and_offboard_refusal_when_armed(sitl):
     ack = wait_msg(m, "COMMAND_ACK", lambda a: a.command == 176)
     assert ack.result == mavutil.mavlink.MAV_RESULT_TEMPORARILY_REJECTED
     # Not flown: the preflight auto-disarm (COM_DISARM_PRFLT 10 s + spool-up 1 s) disarms it.
-    t0 = time.monotonic()
-    wait_msg(m, "HEARTBEAT", lambda h: h.get_srcComponent() == 1 and not h.base_mode & 128, timeout=20)
-    assert 9.0 < time.monotonic() - t0 < 13.5
+    # Timed in SITL time (control channel), which a loaded host may run behind the wall clock.
+    t_armed = p.control_cmd(cmd="status")["result"]["time_s"]
+    end = time.monotonic() + 40
+    while p.control_cmd(cmd="status")["result"]["armed"]:
+        assert time.monotonic() < end, "never auto-disarmed"
+        time.sleep(0.05)
+    t_disarmed = p.control_cmd(cmd="status")["result"]["time_s"]
+    assert 10.0 < t_disarmed - t_armed < 11.5
+    wait_msg(m, "HEARTBEAT", lambda h: h.get_srcComponent() == 1 and not h.base_mode & 128, timeout=5)
     m.close()
