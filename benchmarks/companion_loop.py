@@ -7,8 +7,10 @@ Prints one JSON object per line: {"case", "metric", "value", "unit"}.
    fusion → GFTSMC → thrust conversion → IOHTC → rate command → SET_ATTITUDE_TARGET encode —
    measured in lockstep against the PX4 stand-in (tests/flight/sim_px4.py), p50/p99 µs. Baseline
    in the same run: the PX4-position path (same decode + fusion, position setpoint encode).
-2. loop: the real asyncio runner at 250 Hz flying a hover over UDP against the stand-in running
-   in a separate process, for --minutes; jitter p50/p99, compute p50/p99, deadline misses/min.
+2. loop: the real asyncio runner at 250 Hz flying a hover over UDP against the real SITL
+   (``uamctl sitl``, MuJoCo physics + PX4 emulation) running beside it in its own process (the
+   stand-in if the SITL is not installed), for --minutes; jitter p50/p99, compute p50/p99,
+   deadline misses per minute.
 3. mavsdk: MAVSDK-Python's offboard.set_attitude_rate call-to-socket latency and the highest
    sustained call rate against the same stand-in, and the ratio to uamctl's encode+send path.
 """
@@ -115,6 +117,20 @@ def start_standin(port: int, send_to_port: bool = False) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", STANDIN_SERVER, str(port), str(ROOT / "tests" / "flight"), *extra])
 
 
+def start_sitl(api_port: int) -> subprocess.Popen | None:
+    """The real SITL (``uamctl sitl``) in its own process, sending to ``api_port``."""
+    cmd = [sys.executable, "-m", "uamctl", "sitl", "--api-port", str(api_port), "--api-local-port", "0",
+           "--gcs-port", str(free_port()), "--gcs-local-port", "0"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    line = proc.stdout.readline() if proc.stdout else ""
+    if "PX4 SITL emulation" not in line:
+        proc.kill()
+        proc.wait()
+        print(f"# real SITL not available ({line.strip()}); using the stand-in", file=sys.stderr)
+        return None
+    return proc
+
+
 def loop_case(minutes: float) -> None:
     from uamctl.app_config import FlightConfig
     from uamctl.flight.control import LawController
@@ -124,10 +140,14 @@ def loop_case(minutes: float) -> None:
     from uamctl.model.vehicle import load_vehicle
 
     port = free_port()
-    proc = start_standin(port)
+    proc = start_sitl(port)
+    peer = "sitl"
+    connect = f"udpin://127.0.0.1:{port}"
+    if proc is None:
+        proc, peer, connect = start_standin(port), "standin", f"udpout://127.0.0.1:{port}"
     try:
         cfg = FlightConfig()
-        cfg = replace(cfg, link=replace(cfg.link, connect=f"udpout://127.0.0.1:{port}", streams=DEFAULT_STREAMS),
+        cfg = replace(cfg, link=replace(cfg.link, connect=connect, streams=DEFAULT_STREAMS),
                       control=replace(cfg.control, rate_hz=250.0))
         result = run_loop(fly(cfg, hover(2.0, minutes * 60.0), LawController("gftsmc", "iohtc", load_vehicle()),
                               handle_signals=False))
@@ -135,7 +155,7 @@ def loop_case(minutes: float) -> None:
         proc.terminate()
         proc.wait()
     t = result.timing
-    case = "companion_loop_250hz_udp_standin"
+    case = f"companion_loop_250hz_udp_{peer}"
     emit(case, "flight_success", 1.0 if result.success else 0.0, "bool")
     emit(case, "ticks", t.ticks, "count")
     emit(case, "jitter_p50", t.jitter_p50_s * 1e6, "us")

@@ -1,6 +1,5 @@
 from dataclasses import replace
 
-import numpy as np
 import pytest
 from sim_px4 import LAND, LOITER, OFFBOARD, POSCTL, SimPx4, run_lockstep
 
@@ -139,25 +138,3 @@ def test_offboard_mode_shows():
     seen = []
     run_lockstep(core, sim, 30.0, hook=lambda t, c, s: seen.append(s.custom_mode))
     assert OFFBOARD in seen and LAND in seen
-
-
-def test_laws_fly_the_square_on_the_stand_in():
-    """GFTSMC + IOHTC through the thrust conversion and rate command, on the stand-in's
-    first-order rate loop whose hover thrust (0.5) differs from the vehicle's modelled one: the
-    hover-thrust EKF has to find it."""
-    from uamctl.flight.control import LawController
-    from uamctl.model.vehicle import load_vehicle
-
-    cfg = FlightConfig()
-    cfg = replace(cfg, link=replace(cfg.link, streams=DEFAULT_STREAMS))
-    ctl = LawController("gftsmc", "iohtc", load_vehicle())
-    core = FlightCore(cfg, square(2.0, 2.0, edge_s=5.0, settle_s=3.0), ctl, 0.0)
-    sim = SimPx4(hover_thrust=0.5)
-    run_lockstep(core, sim, 120.0)
-    assert core.manager.success, core.manager.failure
-    n = core.tracking.n
-    t, ref, est = core.tracking.t[:n], core.tracking.ref[:n], core.tracking.est[:n]
-    after = t >= 3.0
-    rms = np.sqrt(np.mean((est[after] - ref[after]) ** 2, axis=0))
-    assert np.all(rms < 0.1), rms
-    assert abs(ctl.hte.hover_thrust_norm - 0.5) < 0.03

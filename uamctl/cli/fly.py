@@ -37,8 +37,7 @@ def run(args: argparse.Namespace) -> int:
     if args.connect:
         parse_uri(args.connect)
         config = replace(config, link=replace(config.link, connect=args.connect))
-    if args.servo_port:
-        print("uamctl fly: the arm runtime is not part of this build yet; flying without the arm", file=sys.stderr)
+    servo_port = args.servo_port or (config.arm.servo_port if config.arm.enabled else "")
     mission = make_mission(args.mission, config)
     controller = make_controller(config)
     buffered = BufferedSink()
@@ -56,8 +55,42 @@ def run(args: argparse.Namespace) -> int:
 
     say(f"uamctl fly: {mission.name} over {config.link.connect}, {config.control.mode} "
         f"({config.control.position_law}+{config.control.attitude_law}) at {config.control.rate_hz:.0f} Hz")
+    from uamctl.model.vehicle import load_vehicle
+
+    vehicle = load_vehicle(config.vehicle_file or None)
+
+    async def flight():  # noqa: ANN202
+        arm_bus = None
+        transport = None
+        if servo_port:
+            from uamctl.dynamixel import control_table as ct
+            from uamctl.dynamixel.arm_bus import ArmBus, ArmBusConfig, ServoBusError
+            from uamctl.dynamixel.master import BusMaster, MasterConfig
+            from uamctl.dynamixel.transport import BusOpenError, SerialBusTransport
+
+            master = BusMaster(MasterConfig(baud=vehicle.servo.baud), table=ct.TABLES[vehicle.servo.model])
+            try:
+                transport = await SerialBusTransport(master, servo_port).open()
+                arm_bus = ArmBus.from_vehicle(transport, vehicle, ArmBusConfig(mode=config.arm.joint_mode))
+                await arm_bus.setup()
+            except (BusOpenError, ServoBusError) as exc:
+                if transport is not None:
+                    transport.close()
+                raise SystemExit(f"uamctl fly: arm servos on {servo_port}: {exc}") from None
+            say(f"arm: {len(arm_bus.geometry.all_ids)} servos set up on {servo_port}")
+        from uamctl.flight.arm import grip_tick_for
+
+        try:
+            return await fly(config, mission, controller, say=say, sink=sink, arm_bus=arm_bus,
+                             stow_joints_rad=tuple(lk.home_rad for lk in vehicle.arm.links),
+                             payload_mass_kg=vehicle.payload.mass_kg if mission.name == "pick-and-place" else 0.0,
+                             grip_tick=grip_tick_for(vehicle, 2 * vehicle.payload.radius_m, config.arm.grip_squeeze_m))
+        finally:
+            if transport is not None:
+                transport.close()
+
     try:
-        result = run_loop(fly(config, mission, controller, say=say, sink=sink))
+        result = run_loop(flight())
     finally:
         if sink is not buffered:
             sink.close()  # type: ignore[union-attr]
