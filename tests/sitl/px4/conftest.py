@@ -1,6 +1,7 @@
 """A small rigid-body quadrotor written here, so the PX4 stack's closed-loop tests do not depend on
-the MuJoCo plant: Newton–Euler with diagonal inertia, per-rotor first-order lag, thrust curve
-``T = T_max·((1 − a)·u + a·u²)``, drag torque ±kQ/kT·T, a flat ground at z = 0 (NED) that
+the MuJoCo plant: Newton–Euler with diagonal inertia, per-rotor first-order lag, ESC signal above
+idle ``v = (u − idle)/(1 − idle)`` and thrust curve ``T = T_max·((1 − a)·v + a·v²)`` (the
+vehicle file's model), drag torque ±kQ/kT·T, a flat ground at z = 0 (NED) that
 stops the fall and levels the vehicle, linear drag. Perfect sensors and estimator (no delay)."""
 
 from __future__ import annotations
@@ -85,7 +86,8 @@ class QuadSim:
         dt = self.physics_dt_s
         self.u += dt / r.time_constant_s * (self.cmd - self.u)
         a = r.thrust_curve_quadratic
-        thrust = r.max_thrust_n * ((1 - a) * self.u + a * self.u * self.u)
+        v = np.clip((self.u - r.idle_command) / (1.0 - r.idle_command), 0.0, 1.0)
+        thrust = r.max_thrust_n * ((1 - a) * v + a * v * v)
         f_body = np.array([0.0, 0.0, -thrust.sum()])
         tau = self.torque_map @ thrust
         R = _rot(self.q)

@@ -30,21 +30,28 @@ def _euler(q: np.ndarray) -> tuple[float, float, float]:
 
 
 def hover_thrust_of(sim) -> float:
-    """The normalized collective thrust that holds the sim's vehicle: solve the output chain."""
+    """The normalized collective thrust that holds the sim's vehicle, from the output chain:
+    PX4 thrust t → THR_MDL_FAC inverse → idle offset → ESC curve back to thrust."""
     r = sim.vehicle.rotors
     need = sim.m * GRAVITY_M_S2 / (4.0 * r.max_thrust_n)
     f = sim.stack.params.get_float("THR_MDL_FAC")
     idle = sim.stack.idle_command
+    a = r.thrust_curve_quadratic
     lo, hi = 0.0, 1.0
     for _ in range(60):
         t = 0.5 * (lo + hi)
         m = idle + (1.0 - idle) * thrust_model(t, f)
-        a = r.thrust_curve_quadratic
-        if (1 - a) * m + a * m * m < need:
+        v = (m - idle) / (1.0 - idle)
+        if (1 - a) * v + a * v * v < need:
             lo = t
         else:
             hi = t
     return 0.5 * (lo + hi)
+
+
+def test_hover_thrust_chain_matches_vehicle_model(make_sim) -> None:
+    sim = make_sim()   # THR_MDL_FAC = the vehicle's curve: PX4 thrust is then the true thrust fraction
+    assert hover_thrust_of(sim) == pytest.approx(sim.vehicle.hover_thrust_fraction(), rel=1e-6)
 
 
 def test_takeoff_hold_land_disarm(make_sim) -> None:
