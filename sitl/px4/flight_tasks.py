@@ -271,7 +271,8 @@ class ManualPositionTask(FlightTask):
         pitch = _deadzone(m.pitch, dz) if m else 0.0
         yaw_in = _deadzone(m.yaw, dz) if m else 0.0
         climb = _deadzone(2.0 * (m.throttle - 0.5), dz) if m else 0.0
-        self.yaw += yaw_in * math.radians(p.get_float("MPC_MAN_Y_MAX")) * dt_s
+        yawspeed = yaw_in * math.radians(p.get_float("MPC_MAN_Y_MAX"))
+        self.yaw += yawspeed * dt_s
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         pos = [NAN, NAN, NAN]
         vel = [NAN, NAN, NAN]
@@ -304,7 +305,7 @@ class ManualPositionTask(FlightTask):
             self.hold_z = None
             vel[2] = -climb * (p.get_float("MPC_Z_VEL_MAX_UP") if climb > 0 else p.get_float("MPC_Z_VEL_MAX_DN"))
         return Setpoint(position=(pos[0], pos[1], pos[2]), velocity=(vel[0], vel[1], vel[2]),
-                        acceleration=(acc[0], acc[1], acc[2]), yaw=self.yaw)
+                        acceleration=(acc[0], acc[1], acc[2]), yaw=self.yaw, yawspeed=yawspeed)
 
 
 def make_task(nav_state: int, params: ParamStore) -> FlightTask | None:
