@@ -18,6 +18,7 @@ largest record.
 from __future__ import annotations
 
 import os
+import struct
 import threading
 import time
 from collections import deque
@@ -199,8 +200,10 @@ class ULogRecorder(_BackgroundSink):
         super().__init__(out, config or RecorderConfig(), "ulog-recorder")
         self.encoder = encoder
         self.strict = strict
-        self._ids = {name: encoder.msg_id(name) for name in encoder.topics}
         self._schemas = dict(encoder.topics)
+        # each topic's D-message header (size, 'D', msg_id) is fixed: built once
+        self._headers = {name: struct.pack("<HBH", t.size + 2, ord("D"), encoder.msg_id(name))
+                         for name, t in encoder.topics.items()}
 
     def start(self) -> ULogRecorder:
         """Write the header and definitions (synchronously, before flight) and start the writer."""
@@ -210,21 +213,17 @@ class ULogRecorder(_BackgroundSink):
     def record(self, topic: str, timestamp_us: int, values: Sequence[object]) -> bool:
         """Queue one record of ``topic`` (multi_id 0). False if it was dropped or rejected."""
         try:
-            payload = self._schemas[topic].pack(timestamp_us, values)
-            mid = self._ids[topic]
+            data = self._headers[topic] + self._schemas[topic].pack(timestamp_us, values)
         except (KeyError, ValueError, TypeError) as exc:
             return self._reject(ValueError(f"record {topic}: {exc}"), self.strict)
-        n = len(payload) + 2
-        return self._put(bytes((n & 0xFF, n >> 8, 0x44, mid & 0xFF, mid >> 8)) + payload, timestamp_us)
+        return self._put(data, timestamp_us)
 
     def record_object(self, topic: str, timestamp_us: int, obj: object) -> bool:
         try:
-            payload = self._schemas[topic].pack_object(timestamp_us, obj)
-            mid = self._ids[topic]
+            data = self._headers[topic] + self._schemas[topic].pack_object(timestamp_us, obj)
         except (KeyError, ValueError, TypeError) as exc:
             return self._reject(ValueError(f"record {topic}: {exc}"), self.strict)
-        n = len(payload) + 2
-        return self._put(bytes((n & 0xFF, n >> 8, 0x44, mid & 0xFF, mid >> 8)) + payload, timestamp_us)
+        return self._put(data, timestamp_us)
 
     def event(self, timestamp_us: int, text: str, level: str | int = "INFO", tag: int | None = None) -> bool:
         """A logged string (L, or C with a tag): mode changes, failsafes, errors."""

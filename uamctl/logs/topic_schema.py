@@ -57,6 +57,7 @@ class TopicSchema:
     doc: str = ""
     _struct: struct.Struct = field(init=False, repr=False, compare=False)
     _arrays: tuple[int, ...] = field(init=False, repr=False, compare=False)
+    _counts: tuple[int, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not _NAME_RE.match(self.name):
@@ -75,6 +76,8 @@ class TopicSchema:
         object.__setattr__(
             self, "_arrays", tuple(i for i, f in enumerate(self.fields) if f.count and f.type_name != "char")
         )
+        # per field: array length to flatten (0 = scalar or char string, packed as one value)
+        object.__setattr__(self, "_counts", tuple(0 if f.type_name == "char" else f.count for f in self.fields))
 
     @property
     def format_string(self) -> str:
@@ -107,11 +110,11 @@ class TopicSchema:
             raise ValueError(f"{self.name}: expected {len(self.fields)} values, got {len(values)}")
         if self._arrays:
             flat: list[Any] = [timestamp_us]
-            for i, v in enumerate(values):
-                if i in self._arrays:
-                    n = self.fields[i].count
+            for v, n in zip(values, self._counts, strict=True):
+                if n:
                     if len(v) != n:
-                        raise ValueError(f"{self.name}.{self.fields[i].name}: expected {n} values, got {len(v)}")
+                        name = self.fields[self._counts.index(n)].name
+                        raise ValueError(f"{self.name}: array field (e.g. {name}) expected {n} values, got {len(v)}")
                     flat.extend(v)
                 else:
                     flat.append(v)
