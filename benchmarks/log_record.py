@@ -37,8 +37,10 @@ def cycle_values(k: int) -> list[tuple[str, list]]:
     return [
         ("uam_estimated_state", [p, (0.1, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.01, 0.0), 4000 * k]),
         ("uam_reference", [(0.1 * t, 0.2, -2.0), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0]),
-        ("uam_position_law", [(0.0, 0.0, 0.01), (0.0, 0.0, 0.02), (0.0, 0.0, 0.0), (0.0, 0.0, -0.1), False]),
-        ("uam_attitude_law", [(0.0, 0.01, 0.0), (0.0, 0.02, 0.0), (0.0, 0.0, 0.0), (0.0, 0.1, 0.0), False]),
+        ("uam_position_law", [(0.0, 0.0, 0.01), (0.0, 0.0, 0.0), (0.0, 0.0, 0.02), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                              (0.0, 0.0, -0.1), (False, False, False), (False, False, False), 0, k]),
+        ("uam_attitude_law", [(0.0, 0.01, 0.0), (0.0, 0.0, 0.0), (0.0, 0.02, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                              (0.0, 0.1, 0.0), (False, False, False), (False, False, False), 0, k]),
         ("uam_command", [(1.0, 0.0, 0.0, 0.0), (0.0, 0.1, 0.0), 0.45, 128, 0]),
         ("uam_loop_timing", [0.004, 0.0004, 1e-5, 0]),
     ]
@@ -68,7 +70,7 @@ def run(cycles: int, record: bool, out_dir: str) -> tuple[np.ndarray, dict]:
             time.sleep(delay)             # pace like a real 250 Hz loop (the writer drains meanwhile)
     t_close = time.perf_counter()
     stats = rec.close()
-    info = {"dropped": stats.dropped, "written": stats.written, "bytes": os.path.getsize(path),
+    info = {"dropped": stats.dropped, "rejected": stats.rejected, "written": stats.written, "bytes": os.path.getsize(path),
             "max_queue": stats.max_queue_depth, "close_s": time.perf_counter() - t_close}
     if record:
         log = read_ulog(path)
@@ -91,6 +93,7 @@ def main() -> None:
     emit("ulog_recorder", "added_per_cycle_p99", np.percentile(cost, 99) - np.percentile(base, 99), "us")
     emit("ulog_recorder", "ratio_p50_vs_baseline", np.percentile(cost, 50) / max(np.percentile(base, 50), 1e-9), "x")
     emit("ulog_recorder", "records_dropped", info["dropped"], "records")
+    emit("ulog_recorder", "records_rejected", info["rejected"], "records")
     emit("ulog_recorder", "records_read_back", info["read_back"], "records")
     emit("ulog_recorder", "bytes_per_cycle", info["bytes"] / args.cycles, "B")
     emit("ulog_recorder", "max_queue_depth", info["max_queue"], "records")

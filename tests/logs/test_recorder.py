@@ -101,3 +101,20 @@ def test_tlog_recorder_round_trip() -> None:
     assert [r.timestamp_us for r in log.records] == [1_700_000_000_000_000 + i * 1000 for i in range(5)]
     assert [r.frame for r in log.records] == frames
     assert log.records[0].message.get_type() == "HEARTBEAT" and log.records[0].message.type == 18
+
+
+def test_law_status_is_logged_as_is() -> None:
+    from uamctl.control.registry import make_position_law
+    from uamctl.control.types import PositionReference, TranslationalState
+
+    law = make_position_law("gftsmc")
+    law.update(TranslationalState((0.3, 0.0, -2.0), (0.0, 0.0, 0.0)), PositionReference((0.0, 0.0, -2.0)), 0.004)
+    st = law.status()
+    out = _KeepOpen()
+    rec = ULogRecorder(out, _encoder(), strict=True).start()
+    assert rec.record_object("uam_position_law", 5000, st)
+    rec.close()
+    t = ULog(io.BytesIO(out.getvalue())).get_dataset("uam_position_law").data
+    assert t["error[0]"][0] == np.float32(st.error[0]) == np.float32(0.3)
+    assert t["sliding_variable[0]"][0] == np.float32(st.sliding_variable[0])
+    assert t["updates"][0] == st.updates == 1

@@ -1,14 +1,16 @@
 """uamctl's own logged topics, declared once (names carry units and frames, as in the code).
 
 Frames: world NED, body FRD, quaternions (w, x, y, z). Replay (:mod:`uamctl.replay`) reads these
-same declarations, so a rename here cannot silently break it. A law's internals whose fields are
-known only at run time are declared with :func:`uamctl.logs.topic_schema.schema_from_dataclass`
-on the law's ``status()`` type and added to :func:`uamctl_topics`' list.
+same declarations, so a rename here cannot silently break it. The law topics are derived from
+the laws' ``LawStatus`` (``uamctl.control.types``); a law with extra internals declares its own
+topic with :func:`uamctl.logs.topic_schema.schema_from_dataclass` and adds it with
+:func:`uamctl_topics`.
 """
 
 from __future__ import annotations
 
-from uamctl.logs.topic_schema import TopicSchema, topic
+from uamctl.control.types import LawStatus
+from uamctl.logs.topic_schema import TopicSchema, schema_from_dataclass, topic
 
 ESTIMATED_STATE = topic(
     "uam_estimated_state",
@@ -28,23 +30,15 @@ REFERENCE = topic(
     ("float", "yaw_rate_rad_s"),
     doc="trajectory reference in force",
 )
-POSITION_LAW = topic(
-    "uam_position_law",
-    ("float", "error_ned_m", 3),
-    ("float", "sliding_variable", 3),
-    ("float", "integral_term", 3),
-    ("float", "acceleration_cmd_ned_m_s2", 3),
-    ("bool", "saturated"),
-    doc="position law internals (generic; a law with other internals declares its own topic)",
+# The laws' internals: exactly the fields of the laws' common status() type, so
+# ``recorder.record_object("uam_position_law", t_us, law.status())`` logs any law unchanged.
+POSITION_LAW = schema_from_dataclass(
+    "uam_position_law", LawStatus,
+    doc="position law status(): error (m), error rate, sliding variable, integral, adaptive gain, output (m/s²), flags",
 )
-ATTITUDE_LAW = topic(
-    "uam_attitude_law",
-    ("float", "error_rpy_rad", 3),
-    ("float", "sliding_variable", 3),
-    ("float", "integral_term", 3),
-    ("float", "rate_cmd_frd_rad_s", 3),
-    ("bool", "saturated"),
-    doc="attitude law internals",
+ATTITUDE_LAW = schema_from_dataclass(
+    "uam_attitude_law", LawStatus,
+    doc="attitude law status(): error (rad), error rate, sliding variable, integral, adaptive gain, output (rad/s²), flags",
 )
 COMMAND = topic(
     "uam_command",
