@@ -93,9 +93,14 @@ def test_seed002_short(short_ctx):
     paper_rows = {row[1]: row for row in head.rows if str(row[0]).startswith("paper")}
     assert paper_rows["ntsmc"][2:5] == (SEED002_TABLE2["ntsmc"]["rms"][0], SEED002_TABLE2["ntsmc"]["iae"][0],
                                         SEED002_TABLE2["ntsmc"]["itae"][0])
-    assert len(r.metrics) == 13 and set(r.metrics["omega_1"]) == {"ntsmc", "ctc", "pid", "ntsmc(ζ=100)"}
+    assert len(r.metrics) == 14 and set(r.metrics["omega_1"]) == {"ntsmc", "ctc", "pid", "ntsmc(ζ=100)"}
     for law in ("ntsmc", "ctc", "pid"):
-        assert {f"{k}_joint{j}" for k in ("rms", "iae", "itae") for j in (1, 2, 3)} <= set(r.metrics["omega_0"][law])
+        assert {f"{k}_joint{j}" for k in ("rms", "iae", "itae", "robustness_deviation") for j in (1, 2, 3)} \
+            <= set(r.metrics["omega_0"][law])
+        # without disturbance the deviation from itself is not reported; at ω_d = 0 the disturbance is the
+        # constant [A, 0, A]: joint 2's error is unchanged only if the joints do not couple — they do, a little
+        assert "robustness_deviation_joint1" not in r.metrics["undisturbed"][law]
+        assert r.metrics["omega_0"][law]["robustness_deviation_joint1"] > 0
 
 
 def test_seed003_short(short_ctx):

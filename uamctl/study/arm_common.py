@@ -181,6 +181,31 @@ def run_arm(law: JointLaw, plant: MujocoArm, reference: Reference, duration_s: f
     return ArmTrace(t, qd_, q_, e_, u_, v_, sat, ve_, finite)
 
 
+def gains_file_laws(gains_path: Path | None, allowed: tuple[str, ...]) -> dict[str, tuple[str, dict[str, Any]]]:
+    """``{"<law> (gains file)": (law, gains)}`` for each ``[arm.<law>]`` table of a gains TOML
+    (``uamctl study --gains``, e.g. written by ``uamctl tune``) whose law the study runs.
+    Each table is validated on load (:func:`uamctl.tune.gains_file.load_arm_gains`)."""
+    if gains_path is None:
+        return {}
+    import tomllib
+
+    from uamctl.config.schema import ConfigError
+    from uamctl.tune.gains_file import load_arm_gains
+
+    try:
+        tables = tomllib.loads(gains_path.read_text()).get("arm", {})
+    except OSError as exc:
+        raise ConfigError(f"{gains_path}: cannot read gains file: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{gains_path}: not valid TOML: {exc}") from None
+    out: dict[str, tuple[str, dict[str, Any]]] = {}
+    for law, table in tables.items():
+        g = load_arm_gains(gains_path, law)  # validates every table, also those this study does not run
+        if law in allowed:
+            out[f"{law} (gains file)"] = (law, {f: getattr(g, f) for f in table})
+    return out
+
+
 def lspb_reference(traj: Any) -> Reference:
     def ref(t: float) -> tuple[F64, F64, F64]:
         s = traj(t)
@@ -225,7 +250,33 @@ def plot_traces(path: Path, title: str, traces: dict[str, ArmTrace], *, joints: 
             a.grid(True, lw=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.07, top=0.92, wspace=0.3, hspace=0.12)  # tight_layout costs seconds
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_deviation(path: Path, title: str, pairs: dict[str, tuple[ArmTrace, ArmTrace]], *, joints: int = 3) -> Path:
+    """Disturbed-minus-nominal tracking error per joint (seed 000's robustness view)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, joints, figsize=(4.2 * joints, 3.4), squeeze=False)
+    for j in range(joints):
+        ax = axes[0, j]
+        for name, (dist, nom) in pairs.items():
+            n = min(dist.t_s.size, nom.t_s.size)
+            ax.plot(dist.t_s[:n], np.degrees(dist.error_rad[:n, j] - nom.error_rad[:n, j]), lw=0.9, label=name)
+        ax.set_title(f"joint {j + 1}")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("e_dist − e_nom (deg)")
+        ax.grid(True, lw=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.16, top=0.84, wspace=0.3)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -27,12 +27,19 @@ import time
 
 import numpy as np
 
-from uamctl.analysis.metrics import iae, itae, rms, saturation_time
+from uamctl.analysis.metrics import iae, itae, rms, robustness_deviation, saturation_time
 from uamctl.control.arm.registry import make_arm_law
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.kinematics import ArmGeometry
 from uamctl.model.vehicle import load_vehicle
-from uamctl.study.arm_common import MujocoArm, out_and_back, plot_traces, run_arm
+from uamctl.study.arm_common import (
+    MujocoArm,
+    gains_file_laws,
+    out_and_back,
+    plot_deviation,
+    plot_traces,
+    run_arm,
+)
 from uamctl.study.base import StudyContext, StudyResult, Table
 from uamctl.study.paper import SEED002_TABLE2
 
@@ -74,12 +81,16 @@ class Seed002Arm:
                           "task-space error per axis; NTSMC ≪ CTC < PID")
 
         def dist(omega: float):
+            if math.isnan(omega):
+                return None
+
             def d(t: float) -> np.ndarray:
                 c, s = math.cos(omega * t), math.sin(omega * t)
                 return amp * np.array([c, s, c])
             return d
 
-        conditions: dict[str, tuple[float, float, float]] = {}  # name -> (omega, payload kg, model error)
+        conditions: dict[str, tuple[float, float, float]] = {"undisturbed": (math.nan, 0.0, 0.0)}
+        # name -> (omega, payload kg, model error); omega NaN = no disturbance (the nominal reference run)
         for w in OMEGAS:
             conditions[f"omega_{w:g}"] = (w, 0.0, 0.0)
         for p in PAPER_PAYLOADS_KG:
@@ -88,7 +99,7 @@ class Seed002Arm:
             conditions[f"model_error_{m * 100:+.0f}%"] = (NOMINAL_OMEGA, 0.0, m)
         conditions["paper_uncertain"] = (2.0, rated, 0.4)
 
-        laws = {k: (k, g) for k, g in LAWS.items()} | EXTRA
+        laws = {k: (k, g) for k, g in LAWS.items()} | EXTRA | gains_file_laws(ctx.gains_path, tuple(LAWS))
         traces: dict[str, dict] = {}
         for cond, (w, payload, err) in conditions.items():
             plant = MujocoArm(vehicle, mass_scale=1.0 + err, payload_kg=payload)
@@ -111,6 +122,11 @@ class Seed002Arm:
                 res.put(cond, label, "max_abs_error", float(np.abs(tr.error_rad).max()))
                 res.put(cond, label, "peak_input_v", float(np.abs(tr.voltage_v).max()))
                 res.put(cond, label, "saturation_time_s", saturation_time(tr.t_s, tr.saturated.any(axis=1)))
+                nominal = traces["undisturbed"][label]
+                if cond != "undisturbed" and nominal.finite and nominal.t_s.size == tr.t_s.size:
+                    dev = robustness_deviation(tr.error_rad, nominal.error_rad)
+                    for j in range(3):
+                        res.put(cond, label, f"robustness_deviation_joint{j + 1}", dev[j])
 
         # Headline: Table 2 layout, the paper's rows beside ours (nominal-disturbed and the uncertain corner).
         cols = ("source", "law", "RMS 1", "IAE 1", "ITAE 1", "RMS 2", "IAE 2", "ITAE 2", "RMS 3", "IAE 3", "ITAE 3")
@@ -131,13 +147,21 @@ class Seed002Arm:
             "task-space metres over a much longer run (its ITAE/IAE ≈ 450 s implies a run of the order of 900 s): "
             "compare rankings and ratios, not magnitudes."))
         sweep_rows = tuple(
-            (cond, f"{w:g}", f"{payload * 1000:.0f}", f"{err * 100:+.0f}",
+            (cond, "—" if math.isnan(w) else f"{w:g}", f"{payload * 1000:.0f}", f"{err * 100:+.0f}",
              *[res.metrics[cond][law]["rms_mean"] for law in laws])
             for cond, (w, payload, err) in conditions.items())
         res.tables.append(Table(
             "RMS tracking error (mean of the 3 joints, rad) over seed 002's sweeps",
             ("condition", "ω_d (rad/s)", "payload (g)", "model error (%)", *laws), sweep_rows,
             "payload g = the paper's kg scaled by our rating; model error = MuJoCo link mass/inertia scale − 1."))
+        res.tables.append(Table(
+            "Robustness deviation max|e_disturbed − e_undisturbed| (rad, mean of the 3 joints)",
+            ("condition", *laws),
+            tuple((cond, *[float(np.mean([res.metrics[cond][law].get(f"robustness_deviation_joint{j}", math.inf)
+                                           for j in (1, 2, 3)])) for law in laws])
+                  for cond in conditions if cond != "undisturbed"),
+            "seed 000's robustness criterion (pass < 0.02) applied to seed 002's sweeps: each condition against the "
+            "same law on the nominal plant without disturbance."))
         res.tables.append(Table(
             "Scaling to our arm (XL430-W250 at 11.1 V, stall 1.4 N·m)",
             ("quantity", "paper", "ours"),
@@ -147,10 +171,11 @@ class Seed002Arm:
              ("model uncertainty", "−40 … +40 %", "MuJoCo arm mass/inertia × 0.6 … 1.4"),
              ("plant", "7-DOF mobile manipulator, task space", "3-DOF XL430 arm (SITL MuJoCo), joint space"))))
 
-        ranks = {c: sorted(("ntsmc", "ctc", "pid"), key=lambda k: res.metrics[c][k]["rms_mean"]) for c in conditions}
+        ranks = {c: sorted(("ntsmc", "ctc", "pid"), key=lambda k: res.metrics[c][k]["rms_mean"])
+                 for c in conditions if c != "undisturbed"}
         paper_order = ["ntsmc", "ctc", "pid"]
         agree = [c for c, r in ranks.items() if r == paper_order]
-        res.notes.append(f"Ranking NTSMC < CTC < PID (the paper's) holds in {len(agree)} of {len(conditions)} conditions "
+        res.notes.append(f"Ranking NTSMC < CTC < PID (the paper's) holds in {len(agree)} of {len(ranks)} disturbed conditions "
                          f"({', '.join(agree) or 'none'}); elsewhere: "
                          + "; ".join(f"{c}: {' < '.join(r)}" for c, r in ranks.items() if r != paper_order) + ".")
         nt, nt100 = res.metrics["paper_uncertain"]["ntsmc"], res.metrics["paper_uncertain"]["ntsmc(ζ=100)"]
@@ -169,6 +194,10 @@ class Seed002Arm:
             for cond in ("omega_1", "paper_uncertain"):
                 res.figures.append(plot_traces(ctx.out_dir / f"{self.name}_{cond}.png", f"seed 002 on our arm: {cond}",
                                                {k: traces[cond][k] for k in ("ntsmc", "ctc", "pid")}))
+            res.figures.append(plot_deviation(
+                ctx.out_dir / f"{self.name}_deviation.png",
+                "seed 002 on our arm: disturbed-minus-nominal error (paper_uncertain − undisturbed)",
+                {k: (traces["paper_uncertain"][k], traces["undisturbed"][k]) for k in ("ntsmc", "ctc", "pid", "ntsmc(ζ=100)")}))
         res.notes.append(f"Plant: SITL MuJoCo arm (body fixed, contacts off, 1 ms physics, 5 ms control), "
                          f"{len(conditions)} conditions × {len(laws)} laws in {time.perf_counter() - t_start:.1f} s.")
         return res

@@ -38,7 +38,14 @@ from uamctl.estimation.levant import LevantDifferentiator
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.vehicle import load_vehicle
 from uamctl.references.lspb import Lspb
-from uamctl.study.arm_common import DT_S, MujocoArm, lspb_reference, plot_traces, run_arm
+from uamctl.study.arm_common import (
+    DT_S,
+    MujocoArm,
+    gains_file_laws,
+    lspb_reference,
+    plot_traces,
+    run_arm,
+)
 from uamctl.study.base import StudyContext, StudyResult, Table
 from uamctl.study.paper import SEED003_TABLE3
 
@@ -84,7 +91,7 @@ class Seed003Arm:
             "smc (τ0 = supply)": ("smc", {}),
             "smc (τ0 = 1.1 × eq. 33)": ("smc", {"gain_nm": tuple(1.1 * j.tau0_nm for j in val_sim.joints)}),
             "ctc": ("ctc", {}),
-        }
+        } | gains_file_laws(ctx.gains_path, ("smc", "ctc"))
         cond = "step_disturbance"
         traces = {}
         for label, (name, gains) in laws.items():
@@ -184,11 +191,14 @@ class Seed003Arm:
 
         res.notes.append(f"Chattering: backward Euler on 0.088° ticks at 5 ms has a velocity error RMS of "
                          f"{np.mean([ch['sign / backward euler'][f'velocity_error_rms_joint{j}'] for j in (1, 2, 3)]):.3g} rad/s "
-                         f"(one tick per sample is 0.31 rad/s). With the paper's pure sign law the estimator is not what "
-                         f"chatters: IADU Σ is {tot('sign', 'true velocity'):.4g} N·m with the TRUE velocity, "
+                         f"(one tick per sample is 0.31 rad/s). With the paper's pure sign law: IADU Σ is "
+                         f"{tot('sign', 'true velocity'):.4g} N·m with the TRUE velocity, "
                          f"{tot('sign', 'backward euler'):.4g} with backward Euler, {tot('sign', 'kalman'):.4g} Kalman, "
-                         f"{tot('sign', 'levant'):.4g} Levant — at 5 ms a sign law flips full scale nearly every sample "
-                         "whatever it is fed (the lagging estimators flip less often, at a larger velocity error). With a "
+                         f"{tot('sign', 'levant'):.4g} Levant"
+                         + (" — at 5 ms a sign law flips full scale nearly every sample whatever it is fed (the lagging "
+                            "estimators flip less often, at a larger velocity error)."
+                            if tot("sign", "true velocity") >= tot("sign", "backward euler") else ".")
+                         + " With a "
                          f"boundary layer: IADU Σ {tot(sat, 'true velocity'):.4g} (true), {tot(sat, 'backward euler'):.4g} "
                          f"(backward Euler), {tot(sat, 'kalman'):.4g} (Kalman), {tot(sat, 'levant'):.4g} (Levant). "
                          + ("The true velocity still chatters most: the full-supply τ0/Φ over joint inertias of "

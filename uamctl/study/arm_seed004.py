@@ -31,7 +31,7 @@ from uamctl.control.arm.registry import make_arm_law
 from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.vehicle import load_vehicle
-from uamctl.study.arm_common import MujocoArm, plot_traces, run_arm
+from uamctl.study.arm_common import MujocoArm, gains_file_laws, plot_traces, run_arm
 from uamctl.study.base import StudyContext, StudyResult, Table
 from uamctl.study.paper import SEED004_CONVERGENCE_S
 
@@ -72,15 +72,7 @@ class Seed004Arm:
                           "seed 004 (Stewart platform, simulation with measurement noise variance 0.0005 at 5 ms): "
                           "tracking error to zero in < 1.5 s (proposed), 3 s (ANSMC), never (PID)")
         laws: dict[str, tuple[str, dict]] = {law: (law, {}) for law in LAWS}
-        if ctx.gains_path is not None:
-            import tomllib
-
-            from uamctl.tune.gains_file import load_arm_gains
-
-            for law, table in tomllib.loads(ctx.gains_path.read_text()).get("arm", {}).items():
-                if law in LAWS:
-                    g = load_arm_gains(ctx.gains_path, law)  # validated
-                    laws[f"{law} (gains file)"] = (law, {f: getattr(g, f) for f in table})
+        laws |= gains_file_laws(ctx.gains_path, LAWS)
         traces = {}
         sigma = math.sqrt(NOISE_VAR_RAD2)
         for cond in ("noise", "noise_kf_position", "noise_free"):
