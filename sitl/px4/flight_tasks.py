@@ -18,9 +18,10 @@ and the navigator:
   MPC_HOLD_DZ deadzone; centred sticks brake with a zero velocity setpoint and lock the position
   once slower than 0.3 m/s; climb from throttle about 0.5; yaw rate MPC_MAN_Y_MAX.
 
-Simplified against PX4 (documented): no jerk-limited trajectory generator (PX4 smooths with
-MPC_JERK_AUTO); the setpoints step and the position controller's velocity limits shape them.
-RTL always climbs (no RTL_MIN_DIST cone).
+Simplified against PX4 (documented): Hold and Return follow an acceleration-limited path
+(``TrajectorySmoother``) instead of PX4's jerk-limited one (MPC_JERK_AUTO is not modelled);
+Takeoff and Land command the climb/descent speed directly. RTL always climbs to RTL_RETURN_ALT
+(no RTL_CONE_ANG cone).
 """
 
 from __future__ import annotations
@@ -108,10 +109,68 @@ def _auto_speeds(p: ParamStore, sp: Setpoint) -> Setpoint:
     return sp
 
 
+class TrajectorySmoother:
+    """Acceleration-limited path to a target point (stand-in for PX4's jerk-limited generator).
+
+    The trajectory point moves toward the target with the time-optimal braking speed
+    ``min(v_max, sqrt(2·a·d))``, its velocity changing by at most ``a·dt`` per step
+    (MPC_ACC_HOR_MAX horizontally, MPC_ACC_UP_MAX / MPC_ACC_DOWN_MAX vertically); it starts at
+    the vehicle's position and velocity so a mode switch in motion brakes smoothly. Output:
+    position and velocity feed-forward for the position controller.
+    """
+
+    __slots__ = ("p", "pos", "vel")
+
+    def __init__(self, params: ParamStore, ctx: TaskContext) -> None:
+        self.p = params
+        self.pos = [c if math.isfinite(c) else 0.0 for c in ctx.position]
+        self.vel = [c if math.isfinite(c) else 0.0 for c in ctx.velocity]
+
+    def update(self, target: V3, dt_s: float, sp: Setpoint) -> Setpoint:
+        p = self.p
+        pos, vel = self.pos, self.vel
+        v_xy = sp.speed_xy if math.isfinite(sp.speed_xy) else p.get_float("MPC_XY_CRUISE")
+        a_xy = p.get_float("MPC_ACC_HOR_MAX")
+        ex, ey = target[0] - pos[0], target[1] - pos[1]
+        d = math.hypot(ex, ey)
+        if d > 1e-6:
+            speed = min(v_xy, math.sqrt(2.0 * a_xy * d))
+            vdx, vdy = ex / d * speed, ey / d * speed
+        else:
+            vdx = vdy = 0.0
+        dvx, dvy = vdx - vel[0], vdy - vel[1]
+        dv = math.hypot(dvx, dvy)
+        lim = a_xy * dt_s
+        if dv > lim:
+            dvx, dvy = dvx / dv * lim, dvy / dv * lim
+        vel[0] += dvx
+        vel[1] += dvy
+        ez = target[2] - pos[2]
+        if ez > 0.0:   # down
+            v_max = sp.speed_down if math.isfinite(sp.speed_down) else p.get_float("MPC_Z_V_AUTO_DN")
+            a_z = p.get_float("MPC_ACC_DOWN_MAX")
+        else:
+            v_max = sp.speed_up if math.isfinite(sp.speed_up) else p.get_float("MPC_Z_V_AUTO_UP")
+            a_z = p.get_float("MPC_ACC_UP_MAX")
+        vdz = math.copysign(min(v_max, math.sqrt(2.0 * a_z * abs(ez))), ez)
+        dvz = vdz - vel[2]
+        lim_z = a_z * dt_s
+        vel[2] += -lim_z if dvz < -lim_z else lim_z if dvz > lim_z else dvz
+        for i in range(3):
+            pos[i] += vel[i] * dt_s
+        if d < 1e-3 and abs(ez) < 1e-3 and abs(vel[0]) + abs(vel[1]) + abs(vel[2]) < 1e-2:
+            pos[0], pos[1], pos[2] = target
+            vel[0] = vel[1] = vel[2] = 0.0
+        sp.position = (pos[0], pos[1], pos[2])
+        sp.velocity = (vel[0], vel[1], vel[2])
+        return sp
+
+
 class HoldTask(FlightTask):
     def activate(self, ctx: TaskContext, hold_point: V3 | None = None) -> None:
         self.point = hold_point if hold_point is not None else _stopping_point(ctx, self.p)
         self.yaw = ctx.yaw
+        self.traj = TrajectorySmoother(self.p, ctx)
 
     def reposition(self, target: tuple[float, float, float, float]) -> None:
         n, e, d, yaw = target
@@ -120,7 +179,7 @@ class HoldTask(FlightTask):
             self.yaw = yaw
 
     def update(self, ctx: TaskContext, dt_s: float) -> Setpoint:
-        return _auto_speeds(self.p, Setpoint(position=self.point, yaw=self.yaw))
+        return self.traj.update(self.point, dt_s, _auto_speeds(self.p, Setpoint(yaw=self.yaw)))
 
 
 class TakeoffTask(FlightTask):
@@ -196,6 +255,10 @@ class RtlTask(FlightTask):
         self.loiter_since = 0.0
         self.t = 0.0
         self._land = LandTask(self.p)
+        self.traj = TrajectorySmoother(self.p, ctx)
+
+    def _go(self, target: V3, dt_s: float) -> Setpoint:
+        return self.traj.update(target, dt_s, _auto_speeds(self.p, Setpoint(yaw=self.yaw)))
 
     def update(self, ctx: TaskContext, dt_s: float) -> Setpoint:
         self.t += dt_s
@@ -206,23 +269,23 @@ class RtlTask(FlightTask):
         if self.phase == RtlPhase.CLIMB:
             if abs(z - self.z_return) < alt_rad:
                 self.phase = RtlPhase.RETURN
-            return _auto_speeds(p, Setpoint(position=(self.xy[0], self.xy[1], self.z_return), yaw=self.yaw))
+            return self._go((self.xy[0], self.xy[1], self.z_return), dt_s)
         if self.phase == RtlPhase.RETURN:
             if math.hypot(x - hx, y - hy) < 1.0:
                 self.phase = RtlPhase.DESCEND
-            return _auto_speeds(p, Setpoint(position=(hx, hy, self.z_return), yaw=self.yaw))
+            return self._go((hx, hy, self.z_return), dt_s)
         z_desc = max(hz - p.get_float("RTL_DESCEND_ALT"), self.z_return)
         if self.phase == RtlPhase.DESCEND:
             if abs(z - z_desc) < alt_rad:
                 self.phase = RtlPhase.LOITER
                 self.loiter_since = self.t
-            return _auto_speeds(p, Setpoint(position=(hx, hy, z_desc), yaw=self.yaw))
+            return self._go((hx, hy, z_desc), dt_s)
         if self.phase == RtlPhase.LOITER:
             delay = p.get_float("RTL_LAND_DELAY")
             if delay >= 0.0 and self.t - self.loiter_since >= delay:
                 self.phase = RtlPhase.LAND
                 self._land.activate(ctx, (hx, hy, z_desc))
-            return _auto_speeds(p, Setpoint(position=(hx, hy, z_desc), yaw=self.yaw))
+            return self._go((hx, hy, z_desc), dt_s)
         return self._land.update(ctx, dt_s)
 
     @property

@@ -299,3 +299,25 @@ def test_stabilized_and_altitude_modes_with_sticks(make_sim) -> None:
     sim.run(3.0)
     assert sim.pos[2] == pytest.approx(z0, abs=0.15)
     assert abs(sim.vel[2]) < 0.15
+
+
+def test_hold_point_far_away_is_flown_with_acceleration_and_speed_limits(make_sim) -> None:
+    sim = make_sim()
+    sim.run(0.3)
+    sim.command(TAKEOFF)
+    sim.command(ARM, 1.0)
+    assert sim.run_until(lambda s: s.stack.status().nav_state == NavState.AUTO_LOITER, 15.0)
+    sim.run(1.0)
+    lat = 47.397742 + 20.0 / 111195.0
+    t0 = sim.t
+    assert sim.command(192, -1.0, 1.0, 0.0, math.nan, lat, 8.545594, math.nan) == 0   # alt NaN: keep
+    v_max = tilt_max = 0.0
+    while sim.t - t0 < 9.0:
+        sim.run(0.05)
+        v_max = max(v_max, math.hypot(sim.vel[0], sim.vel[1]))
+        r, p, _ = _euler(sim.q)
+        tilt_max = max(tilt_max, math.hypot(r, p))
+    # trapezoid: 1 s at 5 m/s² to MPC_XY_CRUISE, cruise, 1 s braking → ~5 s for 20 m
+    assert sim.pos[0] == pytest.approx(20.0, abs=0.3)
+    assert v_max == pytest.approx(5.0, abs=0.6)
+    assert tilt_max < math.atan(1.4 * 5.0 / GRAVITY_M_S2)   # well below MPC_TILTMAX_AIR 45°
