@@ -22,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from uamctl.app_config import ArmRuntimeConfig
-from uamctl.dynamixel.arm_bus import ArmBus, ArmState
+from uamctl.dynamixel.arm_bus import ArmBus, ArmState, ServoBusError
 from uamctl.flight.missions import ArmTarget
 
 
@@ -42,6 +42,7 @@ class ArmStats:
     timeouts: int = 0
     deadline_misses: int = 0
     gripper_commands: int = 0
+    gripper_errors: int = 0
 
 
 class ArmRunner:
@@ -77,16 +78,24 @@ class ArmRunner:
     async def _cycle(self) -> None:
         tgt = self.target()
         goals = None if self.fault is not None or tgt.joints_rad is None else tgt.joints_rad
-        if self.fault is None and tgt.gripper_closed is not None and tgt.gripper_closed != self._gripper_closed:
-            if tgt.gripper_closed and self.grip_tick is not None:
-                await self.bus.client.write_item(self.bus.geometry.gripper_id, "Goal Position", self.grip_tick)
-            else:
-                await self.bus.gripper(open_=not tgt.gripper_closed)
-            self._gripper_closed = tgt.gripper_closed
-            self.stats.gripper_commands += 1
+        # the cycle first: after a stall longer than the Bus Watchdog it re-arms the watchdog,
+        # without which the servos refuse every goal (data range error)
         state = await self.bus.cycle(goals)
         self.state = state
         self.stats.cycles += 1
+        if self.fault is None and tgt.gripper_closed is not None and tgt.gripper_closed != self._gripper_closed:
+            try:
+                if tgt.gripper_closed and self.grip_tick is not None:
+                    r = await self.bus.client.write_item(self.bus.geometry.gripper_id, "Goal Position", self.grip_tick)
+                    if r.timed_out or r.error is None or not r.error.ok:
+                        raise ServoBusError(f"gripper goal {self.grip_tick} not accepted")
+                else:
+                    await self.bus.gripper(open_=not tgt.gripper_closed)
+                self._gripper_closed = tgt.gripper_closed
+                self.stats.gripper_commands += 1
+            except ServoBusError as exc:
+                self.stats.gripper_errors += 1
+                self.say(f"arm: gripper command failed ({exc}); retrying next cycle")
         if state.missing_ids:
             self._consecutive_timeouts += 1
             self.stats.timeouts += 1
@@ -112,7 +121,7 @@ class ArmRunner:
         while not self._stop.is_set():
             try:
                 await asyncio.wait_for(self._cycle(), self.config.timeout_s * 4 + 0.05)
-            except (TimeoutError, ConnectionError, OSError) as exc:
+            except (TimeoutError, ConnectionError, OSError, ServoBusError) as exc:
                 self.stats.timeouts += 1
                 self._consecutive_timeouts += 1
                 if self._consecutive_timeouts >= self.config.max_consecutive_timeouts:
