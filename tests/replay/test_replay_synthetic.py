@@ -144,3 +144,26 @@ def test_logged_reference_mission_follows_the_log() -> None:
     assert mid.yaw_rad == pytest.approx(0.5)
     with pytest.raises(ReflyError, match="no position reference"):
         logged_reference(_flight(px4_like_log(with_setpoints=False)), 120.0)
+
+
+def test_laws_at_a_fixed_rate_on_interpolated_states() -> None:
+    f = _flight(px4_like_log(error_x_m=0.1, seconds=4.0, gap=(2.0, 1.0)))
+    r = replay(f, [LawSpec("position", "p", PLaw)], law_rate_hz=250.0)
+    run = r.laws[0]
+    ran = np.isfinite(run.command[:, 0])
+    # 0..1.98 s and 3.0..3.98 s at 250 Hz; nothing invented across the 1 s dropout
+    assert abs(int(ran.sum()) - (496 + 246)) <= 1   # ±1: grid points landing exactly on a stretch end
+    assert not ran[(run.t_s > 1.98) & (run.t_s < 3.0)].any()
+    np.testing.assert_allclose(run.command[ran, 0], -0.2, rtol=1e-6)
+    assert run.resets == 1
+    assert "run at 250 Hz" in r.law_summaries[0]["notes"][-1]
+
+
+def test_quaternion_interpolation_aligns_signs() -> None:
+    from uamctl.replay.flight import Signal
+    from uamctl.replay.open_loop import _interp_quaternions
+
+    c, s = math.cos(0.1), math.sin(0.1)
+    att = Signal("q", np.array([0.0, 1.0]), np.array([[c, 0, 0, s], [-c, 0, 0, -s]]), ("qw", "qx", "qy", "qz"))
+    q = _interp_quaternions(att, np.array([0.5]), 2.0)
+    np.testing.assert_allclose(q[0], (c, 0, 0, s), atol=1e-12)   # not the zero-crossing average

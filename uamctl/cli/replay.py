@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--law", action="append", default=None, metavar="NAME",
                    help="law to replay (repeatable): gftsmc, ftsmc, smc, iohtc, ttc, bsc, ibssmc, pid "
                         "(both kinds), or position:NAME / attitude:NAME; default gftsmc and iohtc; 'none' for no law")
+    p.add_argument("--rate", default="250", metavar="HZ|log",
+                   help="rate the laws run at: HZ on linearly interpolated logged states (default 250, the "
+                        "companion's loop rate), or 'log' for one update per logged state sample")
     p.add_argument("--out", metavar="DIR", help="write PNG plots here")
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON")
     p.add_argument("--sitl", action="store_true",
@@ -46,12 +49,22 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"uamctl replay: error: {exc}", file=sys.stderr)
         return 2
+    if args.rate == "log":
+        rate = None
+    else:
+        try:
+            rate = float(args.rate)
+        except ValueError:
+            rate = -1.0
+        if not (math.isfinite(rate) and 1.0 <= rate <= 2000.0):
+            print(f"uamctl replay: error: --rate {args.rate!r}: a rate in Hz within [1, 2000] or 'log'", file=sys.stderr)
+            return 2
     try:
         flight = load_flight(args.log)
     except ReplayError as exc:
         print(f"uamctl replay: error: {exc}", file=sys.stderr)
         return 2
-    result = replay(flight, laws)
+    result = replay(flight, laws, law_rate_hz=rate)
     d = result.to_dict()
     out = sys.stdout
     print(f"{flight.path}: {flight.source}, {flight.autopilot or 'unknown autopilot'}, {flight.duration_s:.1f} s", file=out)

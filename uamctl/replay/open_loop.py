@@ -61,19 +61,39 @@ def _fill(ref: np.ndarray, measured: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(ref), ref, measured)
 
 
+def _grid(t_s: np.ndarray, rate_hz: float) -> np.ndarray:
+    return np.arange(t_s[0], t_s[-1] + 0.5 / rate_hz, 1.0 / rate_hz)
+
+
+def _mask_breaks(t_grid: np.ndarray, t_samples: np.ndarray, breaks_s: Sequence[float], values: np.ndarray) -> None:
+    """NaN the interpolated points between the last sample before a discontinuity and it."""
+    for b in breaks_s:
+        j = int(np.searchsorted(t_samples, b, side="left"))
+        if 0 < j < t_samples.size:
+            values[(t_grid > t_samples[j - 1]) & (t_grid < t_samples[j])] = np.nan
+
+
 def run_position_law(name: str, law: Any, flight: FlightData, *, max_gap_s: float = 0.5,
-                     max_setpoint_age_s: float = 1.0) -> LawRun:
+                     max_setpoint_age_s: float = 1.0, rate_hz: float | None = None) -> LawRun:
+    """``rate_hz`` None: one update per logged state sample; else at that rate on linearly
+    interpolated states (never across a dropout or an estimator jump)."""
     pos, sp = flight.position, flight.position_setpoint
     if pos is None or len(pos) < 2:
         return _empty("position", name, f"{name}: no logged position/velocity: not replayed")
     if sp is None or len(sp) == 0:
         return _empty("position", name, f"{name}: no logged position setpoint to track: not replayed")
-    t = pos.t_s
+    if rate_hz is None:
+        t, states = pos.t_s, pos.values
+    else:
+        t = _grid(pos.t_s, rate_hz)
+        states = pos.interp_at(t, max_gap_s)
+        _mask_breaks(t, pos.t_s, flight.discontinuities_s, states)
     held = sp.hold_at(t)
     idx = np.searchsorted(sp.t_s, t, side="right") - 1
     age = np.where(idx >= 0, t - sp.t_s[np.clip(idx, 0, None)], np.inf)
     have_ref = (age <= max_setpoint_age_s) & np.isfinite(held[:, :3]).any(axis=1) & flight.armed_at(t)
-    meas_p, meas_v = pos.values[:, :3], pos.values[:, 3:6]
+    have_ref &= np.isfinite(states[:, :6]).all(axis=1)
+    meas_p, meas_v = states[:, :3], states[:, 3:6]
     ref_p = _fill(held[:, 0:3], meas_p)
     ref_v = _fill(held[:, 3:6], np.where(np.isfinite(held[:, 0:3]), 0.0, meas_v))
     ref_a = np.nan_to_num(held[:, 6:9], nan=0.0)
@@ -84,19 +104,40 @@ def run_position_law(name: str, law: Any, flight: FlightData, *, max_gap_s: floa
                 lambda cmd: cmd.acceleration_ned_m_s2)
 
 
+def _interp_quaternions(att: Any, t: np.ndarray, max_gap_s: float) -> np.ndarray:
+    """Normalised linear interpolation of (w, x, y, z), signs aligned first (q and −q agree)."""
+    q = att.values.copy()
+    for k in range(1, q.shape[0]):
+        if np.dot(q[k], q[k - 1]) < 0:
+            q[k] = -q[k]
+    from uamctl.replay.flight import Signal
+
+    out = Signal("q", att.t_s, q, att.columns).interp_at(t, max_gap_s)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return out / norm
+
+
 def run_attitude_law(name: str, law: Any, flight: FlightData, *, max_gap_s: float = 0.25,
-                     max_setpoint_age_s: float = 0.5) -> LawRun:
+                     max_setpoint_age_s: float = 0.5, rate_hz: float | None = None) -> LawRun:
+    """``rate_hz`` as in :func:`run_position_law`."""
     att, w, sp = flight.attitude, flight.angular_velocity, flight.attitude_setpoint
     if att is None or w is None or len(att) < 2:
         return _empty("attitude", name, f"{name}: no logged attitude and body rates: not replayed")
     if sp is None or len(sp) == 0:
         return _empty("attitude", name, f"{name}: no logged attitude setpoint to track: not replayed")
-    t = att.t_s
-    rates = w.values if w.t_s is att.t_s or (len(w) == len(att) and np.array_equal(w.t_s, att.t_s)) else w.interp_at(t, max_gap_s)
+    if rate_hz is None:
+        t = att.t_s
+        q = att.values
+        same = len(w) == len(att) and np.array_equal(w.t_s, att.t_s)
+        rates = w.values if same else w.interp_at(t, max_gap_s)
+    else:
+        t = _grid(att.t_s, rate_hz)
+        q = _interp_quaternions(att, t, max_gap_s)
+        rates = w.interp_at(t, max_gap_s)
     held = sp.hold_at(t)
     idx = np.searchsorted(sp.t_s, t, side="right") - 1
     age = np.where(idx >= 0, t - sp.t_s[np.clip(idx, 0, None)], np.inf)
-    q = att.values
     ok = (age <= max_setpoint_age_s) & np.isfinite(held).all(axis=1) & np.isfinite(rates).all(axis=1) & np.isfinite(q).all(axis=1)
     ok &= np.linalg.norm(held, axis=1) > 0.5   # an all-zero quaternion is "no setpoint"
     ok &= flight.armed_at(t)

@@ -157,7 +157,8 @@ def _gap(sig: Signal | None, base_s: float) -> float:
     return max(base_s, 3.0 * float(np.median(np.diff(sig.t_s))))
 
 
-def replay(flight: FlightData, laws: Sequence[LawSpec] = ()) -> ReplayResult:
+def replay(flight: FlightData, laws: Sequence[LawSpec] = (), *, law_rate_hz: float | None = None) -> ReplayResult:
+    """Metrics of the logged flight and the laws open loop (``law_rate_hz``: see open_loop)."""
     r = ReplayResult(flight)
     f = flight
     gap_p = _gap(f.position, GAP_POSITION_S)
@@ -210,12 +211,16 @@ def replay(flight: FlightData, laws: Sequence[LawSpec] = ()) -> ReplayResult:
     for spec in laws:
         law = spec.factory()
         if spec.kind == "position":
-            run = run_position_law(spec.name, law, f, max_gap_s=gap_p, max_setpoint_age_s=max(1.0, gap_p))
+            run = run_position_law(spec.name, law, f, max_gap_s=gap_p, max_setpoint_age_s=max(1.0, gap_p),
+                                   rate_hz=law_rate_hz)
             measured, gap = r.measured_acceleration, gap_p
             other = f.autopilot_acceleration_cmd
         else:
-            run = run_attitude_law(spec.name, law, f, max_gap_s=gap_a, max_setpoint_age_s=max(0.5, gap_a))
+            run = run_attitude_law(spec.name, law, f, max_gap_s=gap_a, max_setpoint_age_s=max(0.5, gap_a),
+                                   rate_hz=law_rate_hz)
             measured, gap, other = r.measured_angular_acceleration, gap_a, None
+        if law_rate_hz is not None and run.t_s.size:
+            run.notes.append(f"{spec.name}: run at {law_rate_hz:g} Hz on linearly interpolated logged states")
         r.laws.append(run)
         r.law_summaries.append(_law_summary(run, measured, other, gap))
     return r
