@@ -3,7 +3,9 @@
 Prints one JSON object per line: {"case", "metric", "value", "unit"}.
 
 Cases per log: ``read`` (our tolerant reader), ``extract`` (read + FlightData), ``replay``
-(read + extract + GFTSMC and IOHTC open loop + metrics; no plots), ``plots`` (the PNGs alone).
+(read + extract + GFTSMC and IOHTC open loop once per logged sample + metrics; no plots),
+``replay_250hz`` (the same with the laws at 250 Hz on interpolated states, the CLI's default),
+``plots`` (the PNGs alone).
 Baseline in the same run: pyulog reading the same ULog, and pymavlink's mavutil reading the
 same tlog (independent readers), with our reader's ratio to them.
 """
@@ -51,10 +53,11 @@ def main() -> None:
         t_extract = best_of(lambda p=path: load_flight(p))
         laws = resolve_laws(["gftsmc", "iohtc"])
         t_replay = best_of(lambda p=path, laws=laws: replay(load_flight(p), laws))
+        t_replay250 = best_of(lambda p=path, laws=laws: replay(load_flight(p), laws, law_rate_hz=250.0), n=1)
         result = replay(flight, laws)
         with tempfile.TemporaryDirectory() as d:
             t_plots = best_of(lambda d=d, result=result: write_plots(result, d), n=1)
-        for case, t in (("read", t_read), ("extract", t_extract), ("replay", t_replay)):
+        for case, t in (("read", t_read), ("extract", t_extract), ("replay", t_replay), ("replay_250hz", t_replay250)):
             emit(f"{tag}_{case}", "throughput", logged / t, "logged_s_per_s")
             emit(f"{tag}_{case}", "wall_time", t * 1000, "ms")
         emit(f"{tag}_plots", "wall_time", t_plots * 1000, "ms")
