@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from uamctl.params.client import ParamValue, values_equal
 from uamctl.params.px4_metadata import ParamType, get_meta, has_param
-from uamctl.params.qgc_file import ParamEntry, ParamsFile, format_value
+from uamctl.params.qgc_file import ParamsFile
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,13 +30,6 @@ class ParamDiff:
     def reboot_required(self) -> bool:
         return has_param(self.name) and get_meta(self.name).reboot_required
 
-    def describe(self) -> str:
-        want = format_value(self.file_value, self.file_type)
-        if self.problem:
-            return f"{self.name}: {self.problem}"
-        have = format_value(self.vehicle.value, self.vehicle.type)  # type: ignore[union-attr]
-        return f"{self.name}: vehicle {have}, file {want}"
-
 
 def _short(value: int | float, ptype: ParamType) -> str:
     return str(int(value)) if ptype is ParamType.INT32 else f"{float(value):.7g}"
@@ -59,7 +52,3 @@ def diff_line(d: ParamDiff) -> str:
     v = d.vehicle
     assert v is not None
     return f"  {d.name:<16}  vehicle {_short(v.value, v.type):>12}  file {_short(d.file_value, d.file_type):>12}"
-
-
-def entry_for(e: ParamEntry) -> tuple[str, int | float, ParamType]:
-    return e.name, e.value, e.type
