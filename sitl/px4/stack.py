@@ -88,7 +88,12 @@ def _t3(a: np.ndarray) -> V3:
 
 
 class Px4Stack:
-    """PX4 on the Pixhawk, for the SITL. See the module docstring for the loop it runs."""
+    """PX4 on the Pixhawk, for the SITL. See the module docstring for the loop it runs.
+
+    ``vehicle`` (optional) plays the airframe script: its rotor geometry becomes the *default* of
+    CA_ROTORn_* in ``params`` (``ParamStore.set_default``; values loaded from a .params file or set
+    by the user are kept), and its ``rotors.idle_command`` is the armed idle output.
+    """
 
     def __init__(self, params: ParamStore, vehicle: Vehicle | None = None, *, idle_command: float | None = None,
                  loop_rate_hz: float = 250.0) -> None:
