@@ -92,7 +92,7 @@ async def test_connect_telemetry_and_refusals(sitl):
 
 
 async def test_offboard_rates_climb_position_land_disarm(sitl):
-    p = sitl()
+    p = sitl(speed=2.0)     # MAVSDK streams at 20 Hz of wall time = 10 Hz of SITL time, well above PX4's 2 Hz
     mavsdk, drone = await connect(p.api_port)
     try:
         tel, action, offboard = TelemetryAsync(drone), ActionAsync(drone), OffboardAsync(drone)
@@ -126,7 +126,7 @@ async def test_offboard_rates_climb_position_land_disarm(sitl):
 
 
 def test_offboard_loss_when_client_dies_falls_back_to_hold(sitl):
-    p = sitl()
+    p = sitl(speed=2.0)     # the loss time is measured in SITL time
     client = subprocess.Popen([sys.executable, str(CLIENT), str(p.api_port)], stdout=subprocess.PIPE,
                               stderr=subprocess.DEVNULL, text=True)
     try:

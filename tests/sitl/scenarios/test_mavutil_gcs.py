@@ -79,7 +79,7 @@ def test_heartbeat_mode_names_and_params(sitl):
 
 
 def test_modes_and_offboard_refusal_when_armed(sitl):
-    p = sitl()
+    p = sitl(speed=2.0)     # timings below are in SITL time; 2x halves the 11 s auto-disarm wait
     m, _ = gcs(p)
     m.target_system, m.target_component = 1, 1
     # Disarmed: any mode change is accepted, OFFBOARD included, even without setpoints.
