@@ -8,6 +8,9 @@ from uamctl.study.base import Study
 
 # name -> "module:Class"
 STUDIES: dict[str, str] = {
+    "seed000-square": "uamctl.study.seed000:Seed000Square",
+    "seed000-spiral": "uamctl.study.seed000:Seed000Spiral",
+    "seed001-attitude": "uamctl.study.seed001:Seed001Attitude",
     "seed002-arm": "uamctl.study.arm_seed002:Seed002Arm",
     "seed003-arm": "uamctl.study.arm_seed003:Seed003Arm",
     "seed004-arm": "uamctl.study.arm_seed004:Seed004Arm",

@@ -1,0 +1,374 @@
+"""Flight level of the flight studies: the companion's laws through the PX4 emulation, in lockstep.
+
+What a user of a Pixhawk vehicle will see: the companion's control pipeline
+(``uamctl.flight.control.LawController`` for position: position law → thrust + attitude →
+attitude law → body rates; or an attitude law alone → body rates for seed 001) sends body-rate +
+collective-thrust setpoints (SET_ATTITUDE_TARGET, type_mask 128) to the SITL's PX4 stack
+(``sitl.px4.stack.Px4Stack``: commander, rate loop, allocator with PX4's desaturation, real
+rotor limits), which drives the MuJoCo rotors of ``sitl.physics.plant.Plant``. The companion
+reads PX4's estimate (``EstimatorOutput``: delayed and noisy, as EKF2's), not the truth; the
+tracking errors are scored on the physics truth.
+
+Simplifications, stated: the setpoint goes to the stack in-process at the companion's rate
+(250 Hz), so there is no MAVLink transport latency or loss (the e2e tests fly the same laws over
+UDP); the arm is held by its servo firmware at the home pose (the servo bus of the SITL); PX4 runs
+the repository's parameter file for this vehicle (``firmware_params/uam_s500_xl430.params``).
+
+A flight (:func:`prepare_hover`): boot on the ground at the origin, stream zero-thrust rate
+setpoints, OFFBOARD, arm, climb with the product's laws (GFTSMC + IOHTC) along a quintic to the
+experiment's start point and hover there. Then the law under test starts fresh with the
+experiment's reference from its t = 0 (:func:`fly_position`, :func:`fly_attitude`); every law of
+a study continues from a forked copy of the same hover (:func:`fork_each`), so all start from the
+same state and the take-off is paid once per condition.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uamctl.references.base import quintic_blend
+
+COMPANION_PERIOD_S = 0.004
+# The Pixhawk configured as the vehicle's users configure it (THR_MDL_FAC = the rotors' curve, so
+# the companion's thrust conversion is linear in newtons; MPC_THR_HOVER; rate gains)
+FIRMWARE_PARAMS = Path(__file__).resolve().parents[2] / "firmware_params" / "uam_s500_xl430.params"
+_BOOT_S = 3.5        # the stack's pre-arm checks pass after this (EKF position valid at 3 s, setpoints streaming)
+_CLIMB_S = 4.0
+_SETTLE_S = 3.0
+_NO_EULER_REF = (math.nan, math.nan, math.nan)  # position level: the attitude reference is internal to the chain
+
+
+@dataclass(frozen=True, slots=True)
+class FlightDisturbance:
+    """Truth the companion does not know (applied to the plant before take-off)."""
+
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+    payload_in_gripper: bool = False
+    wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_sigma_m_s: float = 0.0
+    point_masses: tuple[tuple[float, tuple[float, float, float]], ...] = ()  # (kg, FRD position m)
+
+
+@dataclass(frozen=True, slots=True)
+class FlightRun:
+    """Samples at every companion tick of the experiment phase (t from the experiment's 0)."""
+
+    t_s: np.ndarray
+    position_ned_m: np.ndarray      # (N, 3) truth, in the EKF's frame (origin: home at boot)
+    position_ref_ned_m: np.ndarray  # (N, 3)
+    euler_rad: np.ndarray           # (N, 3) truth, ZYX
+    euler_ref_rad: np.ndarray       # (N, 3)
+    force_cmd_n: np.ndarray         # (N, 3) position level: flying mass × commanded acceleration (NED, gravity excluded)
+    torque_cmd_nm: np.ndarray       # (N, 3) attitude law's torque command (FRD)
+    thrust_norm: np.ndarray         # (N,)
+    rates_sp_rad_s: np.ndarray      # (N, 3)
+    rotor_thrust_n: np.ndarray      # (N, 4) truth thrust of each rotor
+    law_saturated: np.ndarray       # (N,) companion side: a law, tilt, thrust or rate clamp active
+    motor_saturated: np.ndarray     # (N,) PX4 allocator: a motor at 0 or 1 (thrust or torque not achieved)
+    wall_time_s: float
+    airborne: bool                  # never touched the ground in the experiment phase
+
+
+def _euler_of_q(q: np.ndarray) -> tuple[float, float, float]:
+    w, x, y, z = (float(c) for c in q)
+    return (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+            -math.asin(max(-1.0, min(1.0, 2.0 * (x * z - w * y)))),
+            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+class _Sitl:
+    """The lockstep SITL, booted, with the disturbance applied and helpers to stream setpoints."""
+
+    def __init__(self, seed: int, physics_dt_s: float, disturbance: FlightDisturbance) -> None:
+        from sitl.simulator import SitlOptions, build_sitl
+
+        if not FIRMWARE_PARAMS.is_file():
+            raise FileNotFoundError(f"{FIRMWARE_PARAMS}: the vehicle's PX4 parameter file is missing")
+        self.rt = build_sitl(SitlOptions(udp=False, seed=seed, physics_dt_s=physics_dt_s, params_path=str(FIRMWARE_PARAMS)))
+        self.sim = self.rt.sim
+        self.stack = self.sim.stack
+        self.plant = self.sim.plant
+        d = disturbance
+        if d.mass_scale != 1.0 or d.inertia_scale != 1.0:
+            self.plant.set_model_error(mass_scale=d.mass_scale, inertia_scale=d.inertia_scale)  # type: ignore[attr-defined]
+        for slot, (mass, pos) in enumerate(d.point_masses):
+            self.plant.set_point_mass(slot, mass, pos)
+        if d.payload_in_gripper:
+            self.plant.attach_payload()
+        if any(d.wind_ned_m_s) or d.gust_sigma_m_s:
+            self.plant.set_wind(d.wind_ned_m_s, gust_sigma_m_s=d.gust_sigma_m_s)
+        self.vehicle = self.plant.vehicle  # type: ignore[attr-defined]
+        # sitl.sensors.estimator: the EKF origin is the first truth it sees (the vehicle at rest now)
+        self.origin_ned_m = np.asarray(self.plant.truth().position_ned_m, dtype=float).copy()
+
+    def send_rates(self, rates: tuple[float, float, float], thrust_norm: float) -> None:
+        from sitl.px4.interface import OffboardControlMode, RatesSetpoint
+
+        now = self.sim.time_s
+        self.stack.on_offboard_setpoint(OffboardControlMode(now, body_rate=True),
+                                        RatesSetpoint(now, np.array(rates, dtype=float), np.array((0.0, 0.0, -thrust_norm))), now)
+
+    def boot_and_arm(self) -> None:
+        from sitl.px4.interface import VehicleCommand
+        from uamctl.mavlink.px4_modes import NavState
+
+        end = self.sim.time_s + _BOOT_S
+        while self.sim.time_s < end - 1e-9:
+            self.send_rates((0.0, 0.0, 0.0), 0.0)
+            self.sim.step_until(self.sim.time_s + 0.02)
+        now = self.sim.time_s
+        r_mode = self.stack.handle_command(VehicleCommand(176, 1, 6, 0), now)
+        r_arm = self.stack.handle_command(VehicleCommand(400, 1, 0), now)
+        self.send_rates((0.0, 0.0, 0.0), 0.0)
+        self.sim.step_until(self.sim.time_s + COMPANION_PERIOD_S)
+        st = self.stack.status()
+        if not (st.armed and st.nav_state == NavState.OFFBOARD):
+            raise RuntimeError(f"SITL refused OFFBOARD/arm (mode {r_mode.result!r} {r_mode.messages}, "
+                               f"arm {r_arm.result!r} {r_arm.messages})")
+
+    def fused_state(self):  # type: ignore[no-untyped-def]
+        from uamctl.estimation.fusion import FusedState
+
+        est = self.sim.telemetry.estimate
+        if est is None:
+            raise RuntimeError("SITL published no estimate")
+        now = self.sim.time_s
+        return FusedState(now, np.asarray(est.position_ned_m), np.asarray(est.velocity_ned_m_s),
+                          np.asarray(est.accel_ned_m_s2), np.asarray(est.q_wxyz),
+                          np.asarray(est.angular_velocity_frd_rad_s), now - est.sample_time_s,
+                          now - est.sample_time_s, 0.0, bool(est.xy_valid and est.z_valid),
+                          bool(est.attitude_valid), True)
+
+    def motor_saturated(self) -> bool:
+        st = self.stack.allocator.last_status  # type: ignore[attr-defined]
+        return bool(any(st.saturation_positive) or any(st.saturation_negative) or not st.torque_achieved)
+
+    def close(self) -> None:
+        self.rt.close()
+
+
+def _climb_ref(start: np.ndarray, goal: np.ndarray, t: float, yaw: float):  # type: ignore[no-untyped-def]
+    from uamctl.control.types import PositionReference
+
+    if t >= _CLIMB_S:
+        return PositionReference(tuple(goal), yaw_rad=yaw)
+    s, ds, dds = quintic_blend(max(t, 0.0) / _CLIMB_S)
+    d = goal - start
+    return PositionReference(tuple(start + s * d), tuple(ds / _CLIMB_S * d), tuple(dds / _CLIMB_S**2 * d), yaw, 0.0)
+
+
+@dataclass
+class HoverStart:
+    """A booted SITL hovering at the experiment's start point, flown there by the product's laws
+    (GFTSMC + IOHTC). Every law of a study starts from the same copy of it (see :func:`fork_each`)."""
+
+    sitl: _Sitl
+    controller: object          # the take-off LawController (its hover-thrust estimate is reused)
+    frame_offset_ned_m: np.ndarray
+    hover_point_ned_m: np.ndarray
+    prepare_wall_time_s: float
+
+    def close(self) -> None:
+        self.sitl.close()
+
+
+def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float, *, disturbance: FlightDisturbance,
+                  seed: int = 0, physics_dt_s: float = 0.0005, height_above_ground: bool = False) -> HoverStart:
+    """Boot, arm in OFFBOARD, climb along a quintic and hover at ``hover_point_ned_m`` (EKF frame;
+    with ``height_above_ground`` its z is taken as up from the ground under the vehicle)."""
+    from uamctl.flight.control import LawController
+
+    t_wall = time.perf_counter()
+    s = _Sitl(seed, physics_dt_s, disturbance)
+    try:
+        ctl = LawController("gftsmc", "iohtc", s.vehicle)
+        s.boot_and_arm()
+        ctl.reset()
+        ground = np.asarray(s.fused_state().position_ned_m, dtype=float)
+        goal = np.asarray(hover_point_ned_m, dtype=float) + (ground * (0, 0, 1) if height_above_ground else 0.0)
+        t_start = s.sim.time_s
+        dt = COMPANION_PERIOD_S
+        while s.sim.time_s < t_start + _CLIMB_S + _SETTLE_S - 1e-9:
+            fs = s.fused_state()
+            ctl.set_in_air(bool(-(fs.position_ned_m[2] - ground[2]) > 0.3))
+            sp = ctl.update(fs, _climb_ref(ground, goal, s.sim.time_s - t_start, yaw_rad), dt)
+            s.send_rates(sp.rates_frd_rad_s, sp.thrust_norm)
+            s.sim.step_until(s.sim.time_s + dt)
+    except BaseException:
+        s.close()
+        raise
+    # the EKF's origin is the truth position at boot: truth → the companion's frame (the estimate's
+    # own wandering error stays in the scored error: the vehicle flies on it)
+    return HoverStart(s, ctl, -s.origin_ned_m, goal, time.perf_counter() - t_wall)
+
+
+def fork_each(prepare, runners: list) -> list:  # type: ignore[no-untyped-def,type-arg]
+    """``[runner(prepare()) for runner in runners]``, preparing once: each runner continues from a
+    forked copy of the prepared state (the whole lockstep SITL is copied exactly, so every law
+    starts from the same hover), at most two at a time (the machine's cores). Without ``fork``
+    (not Linux/macOS) each runner gets its own ``prepare()`` in this process (same seed, same state)."""
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods():
+        out = []
+        for r in runners:
+            prep = prepare()
+            try:
+                out.append(r(prep))
+            finally:
+                prep.close()
+        return out
+    ctx = mp.get_context("fork")
+    prep = prepare()
+    results: list = [None] * len(runners)  # type: ignore[type-arg]
+    try:
+        pending = list(enumerate(runners))
+        running: list = []  # type: ignore[type-arg]
+        while pending or running:
+            while pending and len(running) < 2:
+                i, r = pending.pop(0)
+                rx, tx = ctx.Pipe(duplex=False)
+
+                def child(r=r, tx=tx) -> None:  # type: ignore[no-untyped-def]
+                    try:
+                        tx.send(("ok", r(prep)))
+                    except BaseException as exc:  # noqa: BLE001 (reported to the parent, re-raised there)
+                        tx.send(("error", f"{type(exc).__name__}: {exc}"))
+                    finally:
+                        tx.close()
+
+                proc = ctx.Process(target=child, daemon=True)
+                proc.start()
+                tx.close()
+                running.append((i, proc, rx))
+            i, proc, rx = running.pop(0)
+            status, value = rx.recv()
+            proc.join()
+            if status != "ok":
+                raise RuntimeError(f"flight run {i} failed: {value}")
+            results[i] = value
+    finally:
+        prep.close()
+    return results
+
+
+def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: float, *,  # type: ignore[no-untyped-def]
+                 attitude_law: str = "iohtc") -> FlightRun:
+    """Seed 000's experiment at flight level from ``prep``'s hover: ``position_law`` (+ the
+    product's ``attitude_law``) fresh at t = 0, the reference ``trajectory`` from its t = 0."""
+    from uamctl.control.types import PositionReference
+    from uamctl.flight.control import LawController
+
+    t_wall = time.perf_counter()
+    s = prep.sitl
+    ctl = LawController(position_law, attitude_law, s.vehicle)
+    ctl.hte = prep.controller.hte  # type: ignore[attr-defined]  # the hover thrust learnt so far
+    ctl.set_in_air(True)
+    mass = ctl.mass_kg
+    dt = COMPANION_PERIOD_S
+    n = int(round(duration_s / dt))
+    rec = _Recorder(n)
+    t0 = s.sim.time_s
+    airborne = True
+    for k in range(n):
+        t = k * dt
+        ref: PositionReference = trajectory.sample(t)
+        fs = s.fused_state()
+        sp = ctl.update(fs, ref, dt)
+        s.send_rates(sp.rates_frd_rad_s, sp.thrust_norm)
+        acc = ctl.position_law.status().output
+        aa = ctl.attitude_law.status().output
+        truth = s.plant.truth()
+        airborne &= not truth.on_ground
+        rec.put(k, t, truth, prep.frame_offset_ned_m, ref.position_ned_m, _NO_EULER_REF, np.asarray(acc) * mass, aa,
+                sp.rates_frd_rad_s, sp.thrust_norm, truth.rotor_thrust_n, sp.saturated, s.motor_saturated())
+        s.sim.step_until(t0 + (k + 1) * dt)
+    return rec.result(time.perf_counter() - t_wall + prep.prepare_wall_time_s, airborne)
+
+
+class _Recorder:
+    def __init__(self, n: int) -> None:
+        self.t = np.empty(n)
+        self.p, self.pr, self.e, self.er, self.f, self.tq, self.rates = (np.empty((n, 3)) for _ in range(7))
+        self.thr = np.empty(n)
+        self.motor = np.empty((n, 4))
+        self.ls = np.zeros(n, dtype=bool)
+        self.ms = np.zeros(n, dtype=bool)
+
+    def put(self, k, t, truth, offset, p_ref, e_ref, force, torque, rates, thrust, motor, law_sat, motor_sat) -> None:  # type: ignore[no-untyped-def]
+        self.t[k] = t
+        self.p[k] = truth.position_ned_m + offset
+        self.pr[k] = p_ref
+        self.e[k] = _euler_of_q(truth.q_wxyz)
+        self.er[k] = e_ref
+        self.f[k] = force
+        self.tq[k] = torque
+        self.rates[k] = rates
+        self.thr[k] = thrust
+        self.motor[k] = motor
+        self.ls[k] = law_sat
+        self.ms[k] = motor_sat
+
+    def result(self, wall: float, airborne: bool) -> FlightRun:
+        return FlightRun(self.t, self.p, self.pr, self.e, self.er, self.f, self.tq, self.thr, self.rates, self.motor,
+                         self.ls, self.ms, wall, airborne)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AltitudeHold:
+    """Collective thrust while an attitude law flies alone (seed 001): a PD on the height error
+    over the learnt hover thrust, tilt-compensated. Horizontal position is not held (the
+    sinusoids tilt the vehicle, so it drifts, as it would on the paper's reference)."""
+
+    kp_1_s2: float = 2.0
+    kd_1_s: float = 2.5
+    tilt_floor: float = 0.5   # cos(tilt) below this is not compensated further
+
+
+def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: float, *,  # type: ignore[no-untyped-def]
+                 hold: AltitudeHold | None = None) -> FlightRun:
+    """Seed 001's experiment at flight level from ``prep``'s hover: ``attitude_law`` (fresh) →
+    body rates → PX4, collective thrust by :class:`AltitudeHold` about the hover point."""
+    from uamctl.control.rate_command import RateCommandConverter
+    from uamctl.control.registry import make_attitude_law
+    from uamctl.control.types import AttitudeState
+
+    t_wall = time.perf_counter()
+    hold = hold or AltitudeHold()
+    s = prep.sitl
+    hover = prep.controller.hte.hover_thrust_norm  # type: ignore[attr-defined]  # learnt in the hover
+    law = make_attitude_law(attitude_law)
+    rates = RateCommandConverter()
+    dt = COMPANION_PERIOD_S
+    n = int(round(duration_s / dt))
+    rec = _Recorder(n)
+    t0 = s.sim.time_s
+    airborne = True
+    z_goal = float(prep.hover_point_ned_m[2])
+    for k in range(n):
+        t = k * dt
+        ref = reference.sample(t)
+        fs = s.fused_state()
+        q, w = fs.q_wxyz, fs.angular_velocity_frd_rad_s
+        ast = AttitudeState((float(q[0]), float(q[1]), float(q[2]), float(q[3])), (float(w[0]), float(w[1]), float(w[2])))
+        cmd = law.update(ast, ref, dt)
+        rc = rates.update(ast, cmd, dt)
+        r22 = 1.0 - 2.0 * (float(q[1]) ** 2 + float(q[2]) ** 2)  # cos φ cos θ
+        # height error and climb rate (up positive): a_up = kp·(h_goal − h) − kd·ḣ
+        a_up = hold.kp_1_s2 * (float(fs.position_ned_m[2]) - z_goal) + hold.kd_1_s * float(fs.velocity_ned_m_s[2])
+        thrust = hover * (1.0 + a_up / 9.80665) / max(r22, hold.tilt_floor)
+        thrust = min(max(thrust, 0.05), 0.9)
+        s.send_rates(rc.body_rate_frd_rad_s, thrust)
+        truth = s.plant.truth()
+        airborne &= not truth.on_ground
+        rec.put(k, t, truth, prep.frame_offset_ned_m, (math.nan, math.nan, math.nan), ref.euler_rad, (0.0, 0.0, 0.0),
+                cmd.torque_frd_nm, rc.body_rate_frd_rad_s, thrust, truth.rotor_thrust_n,
+                any(cmd.saturated) or any(rc.saturated), s.motor_saturated())
+        s.sim.step_until(t0 + (k + 1) * dt)
+    return rec.result(time.perf_counter() - t_wall + prep.prepare_wall_time_s, airborne)

@@ -1,0 +1,339 @@
+"""Seed 000's experiments on our plant: GFTSMC vs FTSMC vs SMC on the square and the spiral.
+
+Control-spec §2.1–2.2. Each law flies 25 s (scaled by ``StudyContext.duration_scale``) without
+and with "parameter changes and external disturbances", at two levels reported separately:
+
+* **model level** (``uamctl.study.flight_model``): the paper's setting. The generalized-coordinate
+  laws (``uamctl.control.generalized``, the registry's default gains) apply τ straight to the
+  SITL's MuJoCo model at 0.5 ms (fully actuated: τ on x, y, z, φ, θ, ψ and the joints), their
+  M, Cξ̇, G from the nominal vehicle. τ is not limited, as in the paper; the time τ asks more than
+  the rotors and servos can give is reported as the saturation time.
+* **flight level** (``uamctl.study.flight_sitl``): the companion's position law (+ IOHTC attitude
+  law, the product's) → body rates + thrust → the SITL's PX4 rate loop and allocator → rotors,
+  physics at 0.5 ms, companion at 250 Hz, scored on the truth.
+
+Both levels start the experiment with the same initial error (``INITIAL_OFFSET_NED_M``: the paper's
+overshoot and convergence time are properties of the response to an initial error; its initial
+state was lost in extraction) and use the same disturbance (``DISTURBANCE_*``).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamctl.analysis.metrics import (
+    convergence_time,
+    iadu,
+    iae,
+    rms,
+    robustness_deviation,
+    saturation_time,
+)
+from uamctl.study.base import StudyContext, StudyResult, Table
+from uamctl.study.paper import SEED000_SPIRAL, SEED000_SQUARE, SEED000_THRESHOLDS
+
+LAWS = ("gftsmc", "ftsmc", "smc")
+DURATION_S = 25.0
+INITIAL_OFFSET_NED_M = (-0.5, -0.5, 0.5)   # start 0.5 m behind, left of and below the path's start
+DISTURBANCE_TEXT = ("airframe mass +20 % and inertia +20 % (the laws keep the nominal values), the 0.15 kg payload "
+                    "held in the gripper (unknown to the laws), a steady 3 m/s wind from the south (drag "
+                    "force 0.35 N·s/m × 3 m/s ≈ 1.05 N north) with 0.5 m/s RMS gusts (τ = 2 s, seeded)")
+STEADY_WINDOW_S = 1.0
+ACCURACY = SEED000_THRESHOLDS["accuracy"]
+ROBUSTNESS = SEED000_THRESHOLDS["robustness_deviation"]
+AXES = ("x", "y", "z")
+
+
+def _trajectory(path: str):  # type: ignore[no-untyped-def]
+    if path == "square":
+        from uamctl.references.square import SquareTrajectory
+
+        return SquareTrajectory()
+    from uamctl.references.spiral import SpiralTrajectory
+
+    return SpiralTrajectory()
+
+
+@dataclass(frozen=True, slots=True)
+class _Job:
+    level: str      # "model" | "flight"
+    path: str       # "square" | "spiral"
+    law: str
+    disturbed: bool
+    duration_s: float
+    seed: int
+
+
+@dataclass(frozen=True, slots=True)
+class Trace:
+    """What the metrics and figures need from one run, at either level (NED axes x, y, z)."""
+
+    t_s: np.ndarray
+    error: np.ndarray        # (N, 3) position error, truth − reference (m)
+    position: np.ndarray     # (N, 3)
+    reference: np.ndarray    # (N, 3)
+    input: np.ndarray        # (N, 3) model: τ_xyz (N); flight: flying mass × commanded acceleration (N)
+    saturated: np.ndarray    # (N,) model: τ beyond the motors; flight: a companion-side clamp active
+    motor_saturated: np.ndarray  # (N,) flight: PX4's allocator saturated (model: same as saturated)
+    wall_time_s: float
+
+
+def _run_job(job: _Job) -> tuple[_Job, Trace]:
+    traj = _trajectory(job.path)
+    if job.level == "model":
+        from uamctl.study.flight_model import ModelDisturbance, run_model_level
+
+        d = ModelDisturbance(mass_scale=1.2, inertia_scale=1.2, payload_in_gripper=True,
+                             wind_ned_m_s=(3.0, 0.0, 0.0), gust_sigma_m_s=0.5) if job.disturbed else ModelDisturbance()
+        r = run_model_level(job.law, traj, job.duration_s, disturbance=d, initial_offset_ned_m=INITIAL_OFFSET_NED_M,
+                            seed=job.seed)
+        return job, Trace(r.t_s, r.error[:, 0:3], r.xi[:, 0:3], r.xi_ref[:, 0:3], r.tau[:, 0:3], r.beyond_limits,
+                          r.beyond_limits, r.wall_time_s)
+    raise ValueError(f"unknown level {job.level!r}")
+
+
+def _flight_traces(path: str, disturbed: bool, duration_s: float, seed: int) -> list[Trace]:
+    """The three laws at flight level from one shared hover at the start point (forked copies)."""
+    from functools import partial
+
+    from uamctl.study.flight_sitl import FlightDisturbance, fork_each, prepare_hover
+
+    traj = _trajectory(path)
+    fd = FlightDisturbance(mass_scale=1.2, inertia_scale=1.2, payload_in_gripper=True, wind_ned_m_s=(3.0, 0.0, 0.0),
+                           gust_sigma_m_s=0.5) if disturbed else FlightDisturbance()
+    r0 = traj.sample(0.0)
+    start = tuple(float(a + b) for a, b in zip(r0.position_ned_m, INITIAL_OFFSET_NED_M, strict=True))
+    prepare = partial(prepare_hover, start, r0.yaw_rad, disturbance=fd, seed=seed)
+    runs = fork_each(prepare, [partial(_fly, law=law, trajectory=traj, duration_s=duration_s) for law in LAWS])
+    return [Trace(f.t_s, f.position_ned_m - f.position_ref_ned_m, f.position_ned_m, f.position_ref_ned_m,
+                  f.force_cmd_n, f.law_saturated, f.motor_saturated, f.wall_time_s) for f in runs]
+
+
+def _fly(prep, *, law: str, trajectory, duration_s: float):  # type: ignore[no-untyped-def]
+    from uamctl.study.flight_sitl import fly_position
+
+    return fly_position(prep, law, trajectory, duration_s)
+
+
+def run_jobs(jobs: list, worker) -> list:  # type: ignore[no-untyped-def,type-arg]
+    """Run independent simulations on up to 2 local processes (the machine's cores)."""
+    n = min(len(jobs), max(1, min(2, os.cpu_count() or 1)))
+    if n <= 1:
+        return [worker(j) for j in jobs]
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        return list(pool.map(worker, jobs))
+
+
+def overshoot(error: np.ndarray) -> np.ndarray:
+    """Per axis: how far the error crosses past zero, against the sign of the initial error (≥ 0)."""
+    e0 = np.sign(error[0])
+    return np.maximum(0.0, np.max(-e0 * error, axis=0)) * (e0 != 0)
+
+
+def trace_metrics(tr: Trace) -> dict[str, float]:
+    t, e = tr.t_s, tr.error
+    m: dict[str, float] = {}
+    tail = t >= t[-1] - STEADY_WINDOW_S
+    conv = np.atleast_1d(convergence_time(t, e, band=ACCURACY))
+    ov = overshoot(e)
+    peak = np.max(np.abs(tr.input), axis=0)
+    var = np.atleast_1d(iadu(t, tr.input))
+    r = np.atleast_1d(rms(e))
+    a = np.atleast_1d(iae(t, e))
+    for i, ax in enumerate(AXES):
+        m[f"steady_error_{ax}"] = float(np.mean(e[tail, i]))
+        m[f"overshoot_{ax}"] = float(ov[i])
+        m[f"convergence_time_s_{ax}"] = float(conv[i])
+        m[f"peak_input_{ax}"] = float(peak[i])
+        m[f"input_variation_{ax}"] = float(var[i])
+        m[f"rms_{ax}"] = float(r[i])
+        m[f"iae_{ax}"] = float(a[i])
+    m["steady_error_max"] = float(np.max(np.abs(e[tail])))
+    m["accuracy_pass"] = float(m["steady_error_max"] < ACCURACY)
+    m["overshoot"] = float(np.max(ov))
+    m["convergence_time_s"] = float(np.max(conv))
+    m["peak_input"] = float(np.max(peak))
+    m["saturation_time_s"] = saturation_time(t, tr.saturated)
+    m["motor_saturation_time_s"] = saturation_time(t, tr.motor_saturated)
+    return m
+
+
+def _fmt_pair(ours: float, paper: float | None) -> str:
+    if paper is None:
+        return f"{_f(ours)} / –"
+    return f"{_f(ours)} / {_f(paper)}"
+
+
+def _f(v: float) -> str:
+    if math.isinf(v):
+        return "never"
+    if v != 0 and (abs(v) < 1e-3 or abs(v) >= 1e4):
+        return f"{v:.3g}"
+    return f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}"
+
+
+class _Seed000:
+    path = ""
+    name = ""
+    title = ""
+
+    def run(self, ctx: StudyContext) -> StudyResult:
+        t_wall = time.perf_counter()
+        paper = SEED000_SQUARE if self.path == "square" else SEED000_SPIRAL
+        res = StudyResult(self.name, self.title, paper=(
+            "seed 000 (GFTSMC for a UAM): 25 s at 0.5 ms, square and spiral paths, without and with parameter "
+            "changes and external disturbances; accuracy < 0.01, convergence time, robustness deviation < 0.02, "
+            "input peaks (square: 4388 / 262.2 / < 9; disturbed 4493 / 268.7 / 16.25)"))
+        duration = DURATION_S * ctx.duration_scale
+        jobs = [_Job("model", self.path, law, dist, duration, ctx.seed) for dist in (False, True) for law in LAWS]
+        traces: dict[tuple[str, str, bool], Trace] = {}
+        for job, tr in run_jobs(jobs, _run_job):
+            traces[(job.level, job.law, job.disturbed)] = tr
+        for dist in (False, True):
+            for law, tr in zip(LAWS, _flight_traces(self.path, dist, duration, ctx.seed), strict=True):
+                traces[("flight", law, dist)] = tr
+        for level in ("model", "flight"):
+            for law in LAWS:
+                nom, dis = traces[(level, law, False)], traces[(level, law, True)]
+                for cond, tr in ((f"{level}_nominal", nom), (f"{level}_disturbed", dis)):
+                    for k, v in trace_metrics(tr).items():
+                        res.put(cond, law, k, v)
+                    res.put(cond, law, "wall_time_s", tr.wall_time_s)
+                dev = np.atleast_1d(robustness_deviation(dis.error, nom.error))
+                for i, ax in enumerate(AXES):
+                    res.put(f"{level}_disturbed", law, f"robustness_deviation_{ax}", float(dev[i]))
+                res.put(f"{level}_disturbed", law, "robustness_deviation", float(np.max(dev)))
+                res.put(f"{level}_disturbed", law, "robustness_pass", float(np.max(dev) < ROBUSTNESS))
+            res.tables.append(self._headline(res, level, paper))
+        res.tables.append(self._criteria(res))
+        if ctx.make_figures:
+            res.figures += self._figures(ctx, traces)
+        res.notes += self._notes(res, traces)
+        res.wall_time_s = time.perf_counter() - t_wall
+        return res
+
+    def _headline(self, res: StudyResult, level: str, paper: dict) -> Table:  # type: ignore[type-arg]
+        mn, md = res.metrics[f"{level}_nominal"], res.metrics[f"{level}_disturbed"]
+        rows = []
+        for law in LAWS:
+            p = paper.get(law, {})
+            a, b = mn[law], md[law]
+            if self.path == "square":
+                rows.append((law, _fmt_pair(a["overshoot"], p.get("overshoot")),
+                             _fmt_pair(a["convergence_time_s"], p.get("convergence_time_s")),
+                             _fmt_pair(a["steady_error_z"], p.get("steady_error_z")),
+                             _fmt_pair(a["peak_input"], p.get("peak_input")),
+                             _fmt_pair(b["peak_input"], p.get("peak_input_disturbed")),
+                             _f(b["robustness_deviation"]), _f(a["saturation_time_s"]), _f(b["saturation_time_s"])))
+            else:
+                rows.append((law, _fmt_pair(a["steady_error_max"], p.get("steady_error_max")),
+                             _fmt_pair(a["steady_error_z"], p.get("steady_error_z")),
+                             _f(a["convergence_time_s"]), _f(a["peak_input"]), _f(b["peak_input"]),
+                             _f(b["robustness_deviation"]), _f(a["saturation_time_s"]), _f(b["saturation_time_s"])))
+        input_name = "τ_xyz (N)" if level == "model" else "m·a_cmd (N)"
+        if self.path == "square":
+            cols = ("law", "overshoot m (ours / paper)", "convergence s (ours / paper)", "steady z error m (ours / paper)",
+                    f"peak {input_name} (ours / paper)", "peak, disturbed (ours / paper)", "robustness dev. m (< 0.02)",
+                    "saturation s", "saturation s, disturbed")
+        else:
+            cols = ("law", "steady |e| max m (ours / paper)", "steady z error m (ours / paper)", "convergence s",
+                    f"peak {input_name}", "peak, disturbed", "robustness dev. m (< 0.02)", "saturation s",
+                    "saturation s, disturbed")
+        sat_meaning = ("time τ asked more than the rotors/servos can give (τ not clamped, as the paper)" if level == "model"
+                       else "time a companion-side clamp (acceleration, tilt, thrust, rate) was active")
+        return Table(f"{self.path} — {level} level: ours beside the paper", cols, tuple(rows),
+                     caption=(f"Initial error {INITIAL_OFFSET_NED_M} m; convergence: the time after which all three "
+                              f"axes stay within {ACCURACY} m (∞ = never); steady error: mean over the last "
+                              f"{STEADY_WINDOW_S:.0f} s; saturation: {sat_meaning}. The paper's peaks are in its own "
+                              "(unstated) units on its 2-link model and gains."))
+
+    def _criteria(self, res: StudyResult) -> Table:
+        rows = []
+        for level in ("model", "flight"):
+            for law in LAWS:
+                a, b = res.metrics[f"{level}_nominal"][law], res.metrics[f"{level}_disturbed"][law]
+                rows.append((level, law, _f(a["steady_error_max"]), "pass" if a["accuracy_pass"] else "fail",
+                             _f(a["convergence_time_s"]), _f(b["robustness_deviation"]),
+                             "pass" if b["robustness_pass"] else "fail", _f(a["peak_input"]),
+                             _f(a["input_variation_x"] + a["input_variation_y"] + a["input_variation_z"]),
+                             _f(a["motor_saturation_time_s"] if level == "flight" else a["saturation_time_s"])))
+        return Table(f"{self.path}: the four criteria of control-spec §2.1", (
+            "level", "law", "accuracy: steady |e| m", "< 0.01", "real-time: convergence s", "robustness dev. m",
+            "< 0.02", "peak input N", "input variation Σ|Δu| N", "motor/actuator saturation s"), tuple(rows),
+            caption="Flight level: 'motor saturation' is the time PX4's allocator could not give the asked torque "
+                    "and thrust within 0..1 on every motor.")
+
+    def _figures(self, ctx: StudyContext, traces: dict) -> list:  # type: ignore[type-arg]
+        from uamctl.study.flight_figures import axes_figure, path_figure
+
+        out = []
+        d = ctx.out_dir / "figures"
+        for level in ("model", "flight"):
+            nom = {law: traces[(level, law, False)] for law in LAWS}
+            dis = {law: traces[(level, law, True)] for law in LAWS}
+            ref = next(iter(nom.values()))
+            stem = f"{self.name}_{level}"
+            out.append(path_figure(d / f"{stem}_tracking.png", f"{self.path}, {level} level, no disturbance",
+                                   {k: v.position for k, v in nom.items()}, ref.reference))
+            out.append(path_figure(d / f"{stem}_tracking_disturbed.png", f"{self.path}, {level} level, with disturbance",
+                                   {k: v.position for k, v in dis.items()}, ref.reference))
+            out.append(axes_figure(d / f"{stem}_errors.png", f"{self.path}, {level} level: tracking error per axis",
+                                   {k: v.t_s for k, v in nom.items()}, {k: v.error for k, v in nom.items()}, AXES, "m",
+                                   band=ACCURACY))
+            unit = "N (τ)" if level == "model" else "N (m·a_cmd)"
+            out.append(axes_figure(d / f"{stem}_inputs.png", f"{self.path}, {level} level: control input per axis",
+                                   {k: v.t_s for k, v in nom.items()}, {k: v.input for k, v in nom.items()}, AXES, unit))
+            out.append(axes_figure(d / f"{stem}_inputs_disturbed.png",
+                                   f"{self.path}, {level} level: control input per axis, with disturbance",
+                                   {k: v.t_s for k, v in dis.items()}, {k: v.input for k, v in dis.items()}, AXES, unit))
+            out.append(axes_figure(d / f"{stem}_deviation.png",
+                                   f"{self.path}, {level} level: disturbed − nominal tracking error",
+                                   {k: v.t_s for k, v in nom.items()},
+                                   {k: dis[k].error - nom[k].error for k in LAWS}, AXES, "m", band=ROBUSTNESS))
+        return out
+
+    def _notes(self, res: StudyResult, traces: dict) -> list[str]:  # type: ignore[type-arg]
+        mn = res.metrics["model_nominal"]
+        fn = res.metrics["flight_nominal"]
+        notes = [
+            f"Disturbed condition (both levels): {DISTURBANCE_TEXT}. The paper does not state its "
+            "parameter changes and disturbances (lost in extraction); these are ours.",
+            "Gains: the registry's defaults (chosen for this vehicle's acceleration limits and a 250 Hz loop); the "
+            "paper's gain table was lost in extraction, so its 4388 / 262.2 / < 9 peaks (units unstated, its "
+            "2-link model) are not reproducible in magnitude. Our model-level peaks are "
+            f"{_f(mn['gftsmc']['peak_input'])} / {_f(mn['ftsmc']['peak_input'])} / {_f(mn['smc']['peak_input'])} N "
+            "for a 0.5 m initial error; the ordering is what can be compared.",
+            "Model level = the paper's idealisation: τ on all nine coordinates, so x and y are pushed directly "
+            "(a real quadrotor must tilt). The arm's pitch joints swing ±0.2 rad at 0.5 rad/s about the home pose "
+            "(the coupling disturbance); joint damping and the unpowered servos' back-EMF are in the law's model "
+            "(the nominal MuJoCo vehicle), the truth carries the disturbance.",
+            "Flight level: GFTSMC/FTSMC/SMC position laws with the product's IOHTC attitude law, through PX4's "
+            "rate loop and allocator, scored on the physics truth in the EKF frame; the estimate's own error "
+            "(σ 2 cm, τ 5 s Gauss-Markov, sitl.sensors.estimator) stays in the score, as it does for a user. "
+            f"Steady |e| max at flight level: GFTSMC {_f(fn['gftsmc']['steady_error_max'])} m, FTSMC "
+            f"{_f(fn['ftsmc']['steady_error_max'])} m, SMC {_f(fn['smc']['steady_error_max'])} m — the 0.01 band "
+            "is finer than the estimate the vehicle flies on.",
+            "Flight-level GFTSMC has the integral of s (integral_gain 2 s⁻², the product default; the paper's law "
+            "has none); the model level uses the paper's law (no integral).",
+        ]
+        return notes
+
+
+class Seed000Square(_Seed000):
+    path = "square"
+    name = "seed000-square"
+    title = "Seed 000: GFTSMC vs FTSMC vs SMC on the 2 m square"
+
+
+class Seed000Spiral(_Seed000):
+    path = "spiral"
+    name = "seed000-spiral"
+    title = "Seed 000: GFTSMC vs FTSMC vs SMC on the spiral"
