@@ -57,3 +57,31 @@ def test_px4_tlog_is_replayed() -> None:
     assert att["roll"]["rms"] == pytest.approx(0.05, rel=1e-4)
     assert att["yaw"]["rms"] == pytest.approx(0.0, abs=1e-6)
     assert r.vehicle_effort["thrust_setpoint_norm"]["peak_abs"] == [pytest.approx(0.5)]
+
+
+def test_companion_tlog_uses_the_commanded_setpoints() -> None:
+    """A tlog recorded on the companion: PX4 streams no targets, the companion's commands are there."""
+    px4, app = MavCodec(1, 1), MavCodec(1, 191)
+    buf = io.BytesIO()
+    w = TlogWriter(buf)
+    offboard = px4_modes.custom_mode_from_name("OFFBOARD")
+    for k in range(200):
+        ts = T0_US + k * 20_000
+        if k % 50 == 0:
+            w.write(ts, px4.encode(message_class("HEARTBEAT")(2, 12, 129, offboard, 4, 3)))
+            w.write(ts, app.encode(message_class("HEARTBEAT")(18, 8, 0, 0, 4, 3)))
+        w.write(ts, px4.encode(message_class("LOCAL_POSITION_NED")(10_000 + 20 * k, 0.0, 0.0, -2.1, 0, 0, 0)))
+        w.write(ts, px4.encode(message_class("ATTITUDE")(10_000 + 20 * k, 0.0, 0.0, 0.0, 0, 0, 0)))
+        # the companion's clock is far from PX4's: must not move the time base
+        w.write(ts + 1000, app.encode(message_class("SET_POSITION_TARGET_LOCAL_NED")(
+            999_000 + 20 * k, 1, 1, 1, 0b0000_1111_1111_1000, 0.0, 0.0, -2.0, 0, 0, 0, 0, 0, 0, 0.0, 0.0)))
+        w.write(ts + 2000, app.encode(message_class("SET_ATTITUDE_TARGET")(
+            999_000 + 20 * k, 1, 1, 128, [1, 0, 0, 0], 0.0, 0.1, 0.0, 0.47)))
+    f = from_tlog(read_tlog(buf.getvalue()))
+    assert [m.name for m in f.modes] == ["OFFBOARD"]
+    assert f.duration_s == pytest.approx(3.98)
+    assert any("SET_POSITION_TARGET_LOCAL_NED the companion sent" in n for n in f.notes)
+    assert f.attitude_setpoint is None and f.rate_setpoint.values[0, 1] == pytest.approx(0.1)
+    assert f.thrust_setpoint.values[5, 0] == pytest.approx(0.47)
+    r = replay(f, [])
+    assert r.tracking["position_m"]["z"]["rms"] == pytest.approx(0.1, rel=1e-5)

@@ -42,7 +42,7 @@ def from_tlog(tlog: TlogFile) -> FlightData:
     hbs = _autopilot_heartbeats(tlog)
     if not hbs:
         f.note("no autopilot HEARTBEAT in the tlog: autopilot and flight modes unknown")
-        ap, mav_type, sysid = None, None, None
+        ap, mav_type, sysid, compid = None, None, None, None
     else:
         counts: dict[tuple[int, int], int] = {}
         for _, m in hbs:
@@ -62,8 +62,9 @@ def from_tlog(tlog: TlogFile) -> FlightData:
         if len(counts) > 1:
             f.note(f"{len(counts)} autopilot components sent HEARTBEAT; using system {sysid} component {compid}")
 
-    def mine(m: object) -> bool:
-        return sysid is None or m.get_srcSystem() == sysid  # type: ignore[attr-defined]
+    def mine(m: Any) -> bool:
+        """Sent by the autopilot (not by a companion or GCS sharing its system id)."""
+        return sysid is None or (m.get_srcSystem() == sysid and m.get_srcComponent() == compid)
 
     # time base: time_boot_ms -> tlog time offset
     pairs = [(ts, m.time_boot_ms) for ts, m in tlog.messages("LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT") if mine(m)]
@@ -99,12 +100,12 @@ def from_tlog(tlog: TlogFile) -> FlightData:
     cur: int | None = None
     for r in tlog.records:
         m = r.message
-        if m is None or not mine(m):
+        if m is None:
             continue
-        b = getattr(m, "time_boot_ms", None)
+        b = getattr(m, "time_boot_ms", None) if mine(m) else None
         if isinstance(b, int):
             cur = b
-        elif cur is not None:
+        elif cur is not None:       # also other senders' messages: their clocks are not PX4's
             last_boot[id(m)] = cur
 
     def t_of_msg(ts: float, m: object) -> float:
@@ -153,6 +154,7 @@ def from_tlog(tlog: TlogFile) -> FlightData:
         _ardupilot_setpoints(f, collect, t_of_boot, t_of_msg, tlog, cut_ts, mine)
     else:
         _px4_setpoints(f, collect, t_of_boot)
+        _commanded_setpoints(f, tlog, cut_ts, sysid, t_of_msg)
     _modes(f, [(ts, m) for ts, m in hbs if cut_ts is None or ts < cut_ts], ap, mav_type, t_of_msg)
     ends = [s.t_s[-1] for s in (f.position, f.attitude) if s is not None and len(s)]
     f.duration_s = float(max(ends)) if ends else 0.0
@@ -206,6 +208,50 @@ def _px4_setpoints(f: FlightData, collect, t_of_boot) -> None:  # type: ignore[n
         f.thrust_setpoint = Signal("ATTITUDE_TARGET", *_increasing(t, th), ("thrust",))
     else:
         f.note("no ATTITUDE_TARGET in the tlog: no attitude tracking metrics")
+
+
+def _commanded_setpoints(f: FlightData, tlog: TlogFile, cut_ts: int | None, sysid: int | None, t_of_msg: Any) -> None:
+    """The setpoints a companion sent (SET_POSITION_TARGET_LOCAL_NED / SET_ATTITUDE_TARGET to the
+    autopilot), used where the autopilot's own target streams are missing: a tlog recorded on
+    the companion holds them. Their time_boot_ms is the sender's clock, so they are placed by the
+    autopilot's preceding time_boot_ms."""
+    def sent(name: str) -> list[tuple[float, Any]]:
+        out = []
+        for ts, m in tlog.messages(name):
+            if cut_ts is not None and ts >= cut_ts:
+                break
+            if sysid is None or m.target_system in (0, sysid):
+                out.append((float(t_of_msg(ts, m)), m))
+        return out
+
+    if f.position_setpoint is None:
+        sp = sent("SET_POSITION_TARGET_LOCAL_NED")
+        if sp:
+            def masked(m: Any, bit: int, v: float) -> float:
+                return math.nan if m.type_mask & bit else v
+            rows = [[masked(m, 1, m.x), masked(m, 2, m.y), masked(m, 4, m.z), masked(m, 8, m.vx), masked(m, 16, m.vy),
+                     masked(m, 32, m.vz), masked(m, 64, m.afx), masked(m, 128, m.afy), masked(m, 256, m.afz),
+                     masked(m, 1024, m.yaw)] for _, m in sp]
+            t = np.array([x for x, _ in sp])
+            f.position_setpoint = Signal("SET_POSITION_TARGET_LOCAL_NED", *_increasing(t, np.array(rows, float)),
+                                         ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "yaw"))
+            f.note(f"position setpoints from the {len(sp)} SET_POSITION_TARGET_LOCAL_NED the companion sent")
+    if f.rate_setpoint is None:
+        sa = sent("SET_ATTITUDE_TARGET")
+        if sa:
+            t = np.array([x for x, _ in sa])
+            rates = np.array([[math.nan if m.type_mask & 1 else m.body_roll_rate,
+                               math.nan if m.type_mask & 2 else m.body_pitch_rate,
+                               math.nan if m.type_mask & 4 else m.body_yaw_rate] for _, m in sa], float)
+            f.rate_setpoint = Signal("SET_ATTITUDE_TARGET", *_increasing(t, rates), ("p", "q", "r"))
+            thrust = np.array([[math.nan if m.type_mask & 64 else m.thrust] for _, m in sa], float)
+            f.thrust_setpoint = Signal("SET_ATTITUDE_TARGET", *_increasing(t, thrust), ("thrust",))
+            with_q = [(x, m) for x, m in sa if not m.type_mask & 128]
+            if f.attitude_setpoint is None and with_q:
+                tq = np.array([x for x, _ in with_q])
+                f.attitude_setpoint = Signal("SET_ATTITUDE_TARGET", *_increasing(tq, np.array([list(m.q) for _, m in with_q], float)),
+                                             ("qw", "qx", "qy", "qz"))
+            f.note(f"rate/thrust setpoints from the {len(sa)} SET_ATTITUDE_TARGET the companion sent")
 
 
 def _increasing(t: np.ndarray, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
