@@ -119,18 +119,30 @@ class TrajectorySmoother:
     position and velocity feed-forward for the position controller.
     """
 
-    __slots__ = ("p", "pos", "vel")
+    __slots__ = ("_a_down", "_a_up", "_a_xy", "_v_dn", "_v_up", "_v_xy", "_ver", "p", "pos", "vel")
 
     def __init__(self, params: ParamStore, ctx: TaskContext) -> None:
         self.p = params
         self.pos = [c if math.isfinite(c) else 0.0 for c in ctx.position]
         self.vel = [c if math.isfinite(c) else 0.0 for c in ctx.velocity]
+        self._ver = -1
+
+    def _reload(self) -> None:
+        p = self.p
+        self._ver = p.version
+        self._v_xy = p.get_float("MPC_XY_CRUISE")
+        self._v_up = p.get_float("MPC_Z_V_AUTO_UP")
+        self._v_dn = p.get_float("MPC_Z_V_AUTO_DN")
+        self._a_xy = p.get_float("MPC_ACC_HOR_MAX")
+        self._a_up = p.get_float("MPC_ACC_UP_MAX")
+        self._a_down = p.get_float("MPC_ACC_DOWN_MAX")
 
     def update(self, target: V3, dt_s: float, sp: Setpoint) -> Setpoint:
-        p = self.p
+        if self.p.version != self._ver:
+            self._reload()
         pos, vel = self.pos, self.vel
-        v_xy = sp.speed_xy if math.isfinite(sp.speed_xy) else p.get_float("MPC_XY_CRUISE")
-        a_xy = p.get_float("MPC_ACC_HOR_MAX")
+        v_xy = sp.speed_xy if math.isfinite(sp.speed_xy) else self._v_xy
+        a_xy = self._a_xy
         ex, ey = target[0] - pos[0], target[1] - pos[1]
         d = math.hypot(ex, ey)
         if d > 1e-6:
@@ -147,11 +159,11 @@ class TrajectorySmoother:
         vel[1] += dvy
         ez = target[2] - pos[2]
         if ez > 0.0:   # down
-            v_max = sp.speed_down if math.isfinite(sp.speed_down) else p.get_float("MPC_Z_V_AUTO_DN")
-            a_z = p.get_float("MPC_ACC_DOWN_MAX")
+            v_max = sp.speed_down if math.isfinite(sp.speed_down) else self._v_dn
+            a_z = self._a_down
         else:
-            v_max = sp.speed_up if math.isfinite(sp.speed_up) else p.get_float("MPC_Z_V_AUTO_UP")
-            a_z = p.get_float("MPC_ACC_UP_MAX")
+            v_max = sp.speed_up if math.isfinite(sp.speed_up) else self._v_up
+            a_z = self._a_up
         vdz = math.copysign(min(v_max, math.sqrt(2.0 * a_z * abs(ez))), ez)
         dvz = vdz - vel[2]
         lim_z = a_z * dt_s
