@@ -183,8 +183,6 @@ class Px4MavlinkServer:
         self._statustext_due_s = now_s
         self._param_index: int | None = None   # None idle, -1 = hash next, else next index
         self._param_due_s = math.inf
-        self._param_target = (0, 0)
-        self._home_alt_m = math.nan
         self._setting_param: str | None = None
         self._announce: list[str] = []
         self._rebuild_streams(now_s)
