@@ -131,7 +131,7 @@ def start_sitl(api_port: int) -> subprocess.Popen | None:
     return proc
 
 
-def loop_case(minutes: float) -> None:
+def loop_case(minutes: float, rt_priority: int = 0) -> None:
     from uamctl.app_config import FlightConfig
     from uamctl.flight.control import LawController
     from uamctl.flight.missions import hover
@@ -148,14 +148,14 @@ def loop_case(minutes: float) -> None:
     try:
         cfg = FlightConfig()
         cfg = replace(cfg, link=replace(cfg.link, connect=connect, streams=DEFAULT_STREAMS),
-                      control=replace(cfg.control, rate_hz=250.0))
+                      control=replace(cfg.control, rate_hz=250.0, realtime_priority=rt_priority))
         result = run_loop(fly(cfg, hover(2.0, minutes * 60.0), LawController("gftsmc", "iohtc", load_vehicle()),
                               handle_signals=False))
     finally:
         proc.terminate()
         proc.wait()
     t = result.timing
-    case = f"companion_loop_250hz_udp_{peer}"
+    case = f"companion_loop_250hz_udp_{peer}" + (f"_sched_fifo{rt_priority}" if rt_priority else "")
     emit(case, "flight_success", 1.0 if result.success else 0.0, "bool")
     emit(case, "ticks", t.ticks, "count")
     emit(case, "jitter_p50", t.jitter_p50_s * 1e6, "us")
@@ -236,6 +236,7 @@ async def mavsdk_case(seconds: float) -> tuple[float, float] | None:
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=0.5, help="length of the real-time loop flight (goal: 5)")
+    ap.add_argument("--rt-priority", type=int, default=20, help="also fly with the control thread at this SCHED_FIFO priority (0 = skip)")
     args = ap.parse_args()
     laws = compute_case("laws", 20.0)
     base = compute_case("px4_position", 20.0)
@@ -245,6 +246,8 @@ def main() -> int:
     emit("companion_cycle_px4_position_baseline", "compute_p99", np.percentile(base, 99) * 1e6, "us")
     emit("companion_cycle_gftsmc_iohtc", "ratio_p50_vs_px4_position", np.percentile(laws, 50) / np.percentile(base, 50), "x")
     loop_case(args.minutes)
+    if args.rt_priority > 0:
+        loop_case(args.minutes, args.rt_priority)
     ours = uamctl_send_case(20000)
     emit("uamctl_set_attitude_target", "call_to_socket_p50", ours, "us")
     emit("uamctl_set_attitude_target", "max_rate", 1e6 / ours, "Hz")

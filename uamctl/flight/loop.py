@@ -68,6 +68,7 @@ class FixedRateLoop:
         self._t0 = math.nan
         self._k = 0
         self._last_start = math.nan
+        self._first_s = math.nan
         self.ticks = 0
         self.deadline_misses = 0
         self.jitter = _Ring(history)
@@ -79,6 +80,7 @@ class FixedRateLoop:
 
     def start(self) -> None:
         self._t0 = self._loop.time() + self.period_s
+        self._first_s = math.nan
         self._k = 0
         self.running = True
         self._handle = self._loop.call_at(self._t0, self._run)
@@ -107,6 +109,8 @@ class FixedRateLoop:
         if not math.isnan(self._last_start):
             self.period_dev.add(abs(start - self._last_start - self.period_s))
         self._last_start = start
+        if math.isnan(self._first_s):
+            self._first_s = start
         # next deadline strictly in the future, on the grid
         now = self._loop.time()
         k_next = self._k + 1
@@ -125,4 +129,4 @@ class FixedRateLoop:
             self.rate_hz, self.ticks, self.deadline_misses, self.jitter.pct(50), self.jitter.pct(99),
             float(j.max()) if len(j) else math.nan, self.period_dev.pct(99), self.compute.pct(50),
             self.compute.pct(99), float(self.compute.values().max()) if self.ticks else math.nan,
-            self.ticks * self.period_s)
+            self._last_start - self._first_s if self.ticks > 1 else 0.0)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import os
 import selectors
 import signal
 import time
@@ -39,6 +40,25 @@ def run_loop(coro):  # noqa: ANN001, ANN201
     """``asyncio.run`` with :func:`event_loop_factory` (the CLI's one entry into asyncio)."""
     with asyncio.Runner(loop_factory=event_loop_factory) as runner:
         return runner.run(coro)
+
+
+def _realtime(priority: int, say: Callable[[str], None] | None):  # noqa: ANN202
+    """Put the control thread (this one: the event loop's) under SCHED_FIFO; return an undo.
+
+    On a shared CPU the loop's deadlines are lost to other processes, not to its own work: a
+    real-time priority is what a flight computer gives its control loop. The loop sleeps in
+    ``select()`` between ticks, so it cannot starve the rest of the system.
+    """
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        return None
+    try:
+        old_policy, old_param = os.sched_getscheduler(0), os.sched_getparam(0)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as exc:
+        if say is not None:
+            say(f"control.realtime_priority = {priority}: not permitted ({exc.strerror}); running at normal priority")
+        return None
+    return lambda: os.sched_setscheduler(0, old_policy, old_param)
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,11 +122,14 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
                 installed.append(sig)
             except (NotImplementedError, RuntimeError):
                 pass
+    restore_sched = _realtime(config.control.realtime_priority, say)
     cl.start()
     try:
         await done.wait()
     finally:
         cl.stop()
+        if restore_sched is not None:
+            restore_sched()
         if arm_runner is not None and arm_task is not None:
             arm_runner.stop()
             await arm_task
