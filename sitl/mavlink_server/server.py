@@ -98,6 +98,13 @@ _FTP_ERR_UNKNOWN_COMMAND, _FTP_ERR_FILE_NOT_FOUND = 7, 10
 _FTP_FILE_OPS = frozenset({3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15})
 
 STATUSTEXT_CHUNK = 50
+# Streams built from the flight stack's StatusView / ControllerView (the others only read the
+# telemetry samples, so the views are not built for them).
+_NEEDS_STACK_VIEWS = frozenset({
+    M.MAVLINK_MSG_ID_ATTITUDE_TARGET, M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, M.MAVLINK_MSG_ID_SYS_STATUS,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_HOME_POSITION, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    M.MAVLINK_MSG_ID_VFR_HUD, M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS, M.MAVLINK_MSG_ID_HEARTBEAT,
+})
 
 
 @dataclass(frozen=True, slots=True)
@@ -258,7 +265,7 @@ class Px4MavlinkServer:
         for s in self._streams.values():
             if now_s < s.next_due_s:
                 continue
-            if status is None:
+            if s.msg_id in _NEEDS_STACK_VIEWS and status is None:
                 status = self.stack.status()
                 cv = self.stack.controller_view()
             msg = self._build(s.msg_id, now_s, status, cv)
