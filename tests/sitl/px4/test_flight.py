@@ -97,7 +97,7 @@ def test_takeoff_altitude_param_shows(make_sim) -> None:
     sim.run(0.2)
     sim.command(TAKEOFF)
     sim.command(ARM, 1.0)
-    sim.run(14.0)
+    sim.run(9.0)
     assert -sim.pos[2] == pytest.approx(1.2, abs=0.1)
 
 
