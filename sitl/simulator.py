@@ -421,10 +421,15 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
     boot_unix = options.unix_time_at_boot_s if options.unix_time_at_boot_s is not None else time.time()
     links: dict[str, Link] = {}
 
+    def set_key_everywhere(key: bytes | None) -> None:
+        for ep in sim.endpoints:
+            ep.server.set_signing_key(key)
+
     def add(name: str, link: Link, mode: LinkMode, datarate: float | None, link_id: int) -> None:
         cfg = ServerConfig(mode=mode, datarate_b_s=datarate, system_id=sysid, name=name, signing_key=key,
                            signing_link_id=link_id, unix_time_at_boot_s=boot_unix)
-        server = Px4MavlinkServer(stack, params, tel, cfg, statustext_sink=sim.broadcast_statustext)
+        server = Px4MavlinkServer(stack, params, tel, cfg, statustext_sink=sim.broadcast_statustext,
+                                  signing_sink=set_key_everywhere)
         sim.add_endpoint(server, link)
         links[name] = link
 

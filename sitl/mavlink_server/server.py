@@ -167,6 +167,7 @@ class Px4MavlinkServer:
         config: ServerConfig | None = None,
         now_s: float = 0.0,
         statustext_sink: Callable[[Severity, str], None] | None = None,
+        signing_sink: Callable[[bytes | None], None] | None = None,
     ) -> None:
         self.config = config or ServerConfig()
         self.stack = stack
@@ -181,6 +182,7 @@ class Px4MavlinkServer:
         self._statustext: deque[tuple[int, str]] = deque(maxlen=64)
         self._statustext_id = 0
         self._statustext_sink = statustext_sink
+        self._signing_sink = signing_sink
         self.components_seen: set[tuple[int, int]] = set()
         self._acks: dict[tuple, _CachedAck] = {}
         self._rates: dict[int, float] = default_rates(self.config.mode)
@@ -764,5 +766,14 @@ class Px4MavlinkServer:
         key = bytes(msg.secret_key)
         if self._signing_key is not None and not getattr(msg, "_signed", False):
             return  # change/disable must be signed with the current key
-        self._signing_key = None if (not any(key) and msg.initial_timestamp == 0) else key
-        self.codec = self._make_codec(self._signing_key)
+        new_key = None if (not any(key) and msg.initial_timestamp == 0) else key
+        # PX4 keeps one key for the whole autopilot: it applies to every link.
+        if self._signing_sink is not None:
+            self._signing_sink(new_key)
+        else:
+            self.set_signing_key(new_key)
+
+    def set_signing_key(self, key: bytes | None) -> None:
+        """Sign (and require signatures) with ``key`` from now on; ``None`` turns signing off."""
+        self._signing_key = key
+        self.codec = self._make_codec(key)

@@ -72,3 +72,13 @@ def test_setup_signing_refused_while_armed(make_rig):
     rig = make_rig(armed=True)
     rig.send(M.MAVLink_setup_signing_message(1, 1, [7] * 32, 1))
     assert rig.server.codec.signing_enabled is False
+
+
+def test_setup_signing_applies_to_every_link_through_the_sink(make_rig):
+    a, b = make_rig(), make_rig()
+    servers = [a.server, b.server]
+    for s in servers:
+        s._signing_sink = lambda key: [x.set_signing_key(key) for x in servers]
+    a.send(M.MAVLink_setup_signing_message(1, 1, [9] * 32, 1))  # sink = what build_sitl installs
+    assert a.server.codec.signing_enabled and b.server.codec.signing_enabled
+    assert b.send(M.MAVLink_command_long_message(1, 1, 510, 0, 30, 0, 0, 0, 0, 0, 0)) == []

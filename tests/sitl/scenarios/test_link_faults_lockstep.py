@@ -114,3 +114,25 @@ def test_link_cut_offboard_loss_hold_resume_and_param_change():
         rt.close()
         gcs.close()
         client.sock.close()
+
+
+def test_setup_signing_on_api_link_signs_every_link():
+    client = UdpClient()
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    rt = build_sitl(SitlOptions(api_port=client.port, api_local_port=0, gcs_port=gcs.getsockname()[1], gcs_local_port=0))
+    try:
+        client.target = rt.links["api"].local_address
+        rt.sim.run_for(0.5)
+        client.send(M.MAVLink_setup_signing_message(1, 1, list(range(32)), 1))
+        rt.sim.run_for(0.1)
+        assert [ep.server.codec.signing_enabled for ep in rt.sim.endpoints] == [True, True]
+        client.recv()
+        client.send(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))   # unsigned now
+        rt.sim.run_for(0.1)
+        assert not [m for m in client.recv() if m.get_type() == "COMMAND_ACK"]
+        assert not rt.sim.stack.status().armed
+    finally:
+        rt.close()
+        gcs.close()
+        client.sock.close()
