@@ -36,8 +36,9 @@ class UdpLink(Link):
         super().__init__(name, faults_in, faults_out)
         if not (0 <= local_port <= 65535 and 0 < remote_port <= 65535):
             raise ValueError(f"UDP ports must be 0..65535 (local) and 1..65535 (remote), got {local_port}, {remote_port}")
+        # No SO_REUSEADDR: on Linux it lets two UDP sockets share a port, so a second SITL on
+        # the same ports would silently split the traffic instead of failing to start.
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self._sock.bind((host, local_port))
         except OSError as exc:

@@ -63,6 +63,8 @@ def test_udp_sends_to_default_remote_then_learns_source():
 def test_udp_bind_error_is_clear():
     a = UdpLink("api", 0, 9)
     try:
+        with pytest.raises(OSError, match="cannot bind UDP"):
+            UdpLink("api2", a.local_address[1], 9)    # a second SITL on the same port fails
         busy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         busy.bind(("127.0.0.1", 0))
         port = busy.getsockname()[1]

@@ -56,3 +56,16 @@ def test_default_ports_printed_and_json_control(sitl):
     bad = p.control_cmd(cmd="fly_to_moon")
     assert bad["ok"] is False and "unknown control command" in bad["error"]
     assert p.stop() == 0
+
+
+def test_port_in_use_is_a_clear_error():
+    busy = __import__("socket").socket(2, 2)   # AF_INET, SOCK_DGRAM
+    busy.bind(("127.0.0.1", 0))
+    port = busy.getsockname()[1]
+    try:
+        r = subprocess.run([*UAMCTL, "sitl", "--api-local-port", str(port), "--gcs-local-port", "0"],
+                           cwd=REPO, capture_output=True, text=True, timeout=60)
+    finally:
+        busy.close()
+    assert r.returncode == 2
+    assert f"api link: cannot bind UDP 127.0.0.1:{port}" in r.stderr
