@@ -43,9 +43,9 @@ def goal_ticks(rad: float) -> bytes:
     return int(round(ct.POSITION_CENTER_TICK + rad / ct.POSITION_RAD_PER_TICK)).to_bytes(4, "little", signed=True)
 
 
-def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0) -> tuple[float, dict]:
+def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s: float = 0.001) -> tuple[float, dict]:
     """Run the hover; returns (wall seconds of the flight, final-state summary)."""
-    rt = build_sitl(SitlOptions(udp=False, seed=seed))
+    rt = build_sitl(SitlOptions(udp=False, seed=seed, physics_dt_s=physics_dt_s))
     sim = rt.sim
     stack = sim.stack
     if with_mavlink:

@@ -31,6 +31,10 @@ def main() -> int:
         us = wall / n * 1e6
         emit(case, "time_per_step", us, "us")
         emit(case, "slowdown_vs_bare_mj_step", us / base_us, "x")
+    # The paper's 0.5 ms physics step (PX4 update still every 4 ms).
+    wall, _ = fly_hover(SIM_S, False, physics_dt_s=0.0005)
+    emit("sitl_step_headless_0.5ms", "time_per_step", wall / (2 * n) * 1e6, "us")
+    emit("sitl_step_headless_0.5ms", "real_time_factor", SIM_S / wall, "x")
     return 0
 
 
