@@ -9,12 +9,12 @@ are sent as 0 with the matching ignore/unknown marker, so that nothing non-finit
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pymavlink.dialects.v20 import common as M
 
-from sitl.px4.interface import ControllerView, LandedState, StatusView
+from sitl.px4.interface import ControllerView, StatusView
 from sitl.types import BatteryState, EstimatorOutput, ImuSample, Vec
 
 EARTH_RADIUS_M = 6371000.0   # PX4 MapProjection CONSTANTS_RADIUS_OF_EARTH
@@ -35,7 +35,6 @@ class VehicleTelemetry:
     battery: BatteryState | None = None
     battery_cells: int = 4
     battery_capacity_mah: float = 5200.0
-    extras: dict[str, float] = field(default_factory=dict)
 
 
 def reproject(lat0_deg: float, lon0_deg: float, north_m: float, east_m: float) -> tuple[float, float]:
@@ -311,7 +310,3 @@ def actuator_output_status(now_s: float, cv: ControllerView) -> M.MAVLink_messag
     pwm = [(1000.0 + 1000.0 * float(np.clip(_f(u), 0.0, 1.0))) if cv.actuator.armed else 900.0 for u in motors]
     values = pwm + [0.0] * (32 - len(pwm))
     return M.MAVLink_actuator_output_status_message(time_usec(now_s), (1 << len(pwm)) - 1, values)
-
-
-def is_landed(status: StatusView) -> bool:
-    return status.landed_state == LandedState.ON_GROUND
