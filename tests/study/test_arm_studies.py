@@ -124,9 +124,14 @@ def test_seed004_short(short_ctx):
     r = get_study("seed004-arm").run(short_ctx)
     _check_result(r, short_ctx.out_dir)
     assert set(r.metrics) == {"noise", "noise_kf_position", "noise_free"}
-    assert set(r.metrics["noise"]) == {"abstgsmc", "ansmc", "pid"}
+    tuned = {f"{k} (tuned)" for k in ("abstgsmc", "ansmc", "pid")}
+    assert set(r.metrics["noise"]) == {"abstgsmc", "ansmc", "pid"} | tuned
     head = r.tables[0]
-    assert [row[1] for row in head.rows] == [1.5, 3.0, math.inf]
+    assert [row[1] for row in head.rows] == [1.5, 3.0, math.inf] * 2
+    # the shipped tuned gains are the ones the study ran (validated, and different from the defaults)
+    from uamctl.study.arm_seed004 import TUNED_GAINS
+    from uamctl.tune.gains_file import load_arm_gains
+    assert load_arm_gains(TUNED_GAINS, "abstgsmc").lam != 15.0
 
 
 def test_seed004_takes_tuned_gains_from_a_gains_file(tmp_path):
@@ -136,6 +141,6 @@ def test_seed004_takes_tuned_gains_from_a_gains_file(tmp_path):
     write_gains_file(path, "arm", "pid", {"kp": 20.0, "ki": 1.0, "kd": 1.0})
     ctx = StudyContext(out_dir=tmp_path, duration_scale=0.05, make_figures=False, gains_path=path)
     r = get_study("seed004-arm").run(ctx)
-    assert set(r.metrics["noise"]) == {"abstgsmc", "ansmc", "pid", "pid (gains file)"}
+    assert {"abstgsmc", "ansmc", "pid", "pid (gains file)"} <= set(r.metrics["noise"])
     assert r.metrics["noise_free"]["pid (gains file)"]["rms_joint1"] != r.metrics["noise_free"]["pid"]["rms_joint1"]
     assert not r.non_finite()

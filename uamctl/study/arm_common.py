@@ -181,8 +181,9 @@ def run_arm(law: JointLaw, plant: MujocoArm, reference: Reference, duration_s: f
     return ArmTrace(t, qd_, q_, e_, u_, v_, sat, ve_, finite)
 
 
-def gains_file_laws(gains_path: Path | None, allowed: tuple[str, ...]) -> dict[str, tuple[str, dict[str, Any]]]:
-    """``{"<law> (gains file)": (law, gains)}`` for each ``[arm.<law>]`` table of a gains TOML
+def gains_file_laws(gains_path: Path | None, allowed: tuple[str, ...],
+                    suffix: str = "gains file") -> dict[str, tuple[str, dict[str, Any]]]:
+    """``{"<law> (<suffix>)": (law, gains)}`` for each ``[arm.<law>]`` table of a gains TOML
     (``uamctl study --gains``, e.g. written by ``uamctl tune``) whose law the study runs.
     Each table is validated on load (:func:`uamctl.tune.gains_file.load_arm_gains`)."""
     if gains_path is None:
@@ -202,7 +203,7 @@ def gains_file_laws(gains_path: Path | None, allowed: tuple[str, ...]) -> dict[s
     for law, table in tables.items():
         g = load_arm_gains(gains_path, law)  # validates every table, also those this study does not run
         if law in allowed:
-            out[f"{law} (gains file)"] = (law, {f: getattr(g, f) for f in table})
+            out[f"{law} ({suffix})"] = (law, {f: getattr(g, f) for f in table})
     return out
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -44,6 +45,8 @@ OMEGA = np.array([1.0, 1.2, 0.8])
 INITIAL_OFFSET_RAD = 0.1
 LAWS = ("abstgsmc", "ansmc", "pid")
 CT = "convergence_time_s"
+# seed 004 tunes its gains (GA); ours were tuned by `uamctl tune LAW --study seed004-arm` (see the file)
+TUNED_GAINS = Path(__file__).resolve().parent.parent / "data" / "arm_gains_seed004_tuned.toml"
 
 
 def sinusoid(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -72,6 +75,7 @@ class Seed004Arm:
                           "seed 004 (Stewart platform, simulation with measurement noise variance 0.0005 at 5 ms): "
                           "tracking error to zero in < 1.5 s (proposed), 3 s (ANSMC), never (PID)")
         laws: dict[str, tuple[str, dict]] = {law: (law, {}) for law in LAWS}
+        laws |= gains_file_laws(TUNED_GAINS, LAWS, "tuned")
         laws |= gains_file_laws(ctx.gains_path, LAWS)
         traces = {}
         sigma = math.sqrt(NOISE_VAR_RAD2)
@@ -101,7 +105,7 @@ class Seed004Arm:
         rows = []
         for law, (law_name, _g) in laws.items():
             n, k, f = (res.metrics[c][law] for c in ("noise", "noise_kf_position", "noise_free"))
-            rows.append((law, SEED004_CONVERGENCE_S[law_name] if law == law_name else "—", n[CT], k[CT], k["convergence_time_s_band_0.01"], f[CT],
+            rows.append((law, SEED004_CONVERGENCE_S[law_name] if law in (law_name, f"{law_name} (tuned)") else "—", n[CT], k[CT], k["convergence_time_s_band_0.01"], f[CT],
                          n["steady_rms_second_half"], k["steady_rms_second_half"],
                          float(sum(k[f"iadu_joint{j}"] for j in (1, 2, 3)))))
         res.tables.append(Table(
@@ -127,7 +131,8 @@ class Seed004Arm:
                              + " (the paper: abstgsmc < 1.5 s, ansmc 3 s, pid never).")
         raw = res.metrics["noise"]
         if all(math.isinf(raw[k][CT]) for k in LAWS):
-            res.notes.append(f"Fed the raw noisy position (σ = {math.sqrt(NOISE_VAR_RAD2):.4f} rad) no law holds the true "
+            res.notes.append(f"Fed the raw noisy position (σ = {math.sqrt(NOISE_VAR_RAD2):.4f} rad) no law with its DEFAULT "
+                             "gains holds the true "
                              f"error inside {BAND_RAD} rad: the laws' bandwidth (λ = 15 s⁻¹, KP = 6.5 N·m/rad on a "
                              "0.004-0.013 kg·m² inertia) passes the noise into the arm's motion (second-half RMS "
                              + ", ".join(f"{k} {raw[k]['steady_rms_second_half']:.3g}" for k in LAWS) + " rad); giving the law the "
@@ -135,7 +140,21 @@ class Seed004Arm:
                                  f"{k} {res.metrics['noise_kf_position'][k]['steady_rms_second_half']:.3g}" for k in LAWS)
                              + " rad). The paper does not say which signal or unit its noise is on (a Stewart platform's "
                              "leg lengths or pose); on our radian joints the same variance is 1.3° of noise, about the "
-                             "size of the errors being judged, so its convergence claim does not reproduce here.")
+                             "size of the errors being judged.")
+        tuned = {k: raw[f"{k} (tuned)"] for k in LAWS if f"{k} (tuned)" in raw}
+        if len(tuned) == len(LAWS):
+            res.notes.append(
+                "With gains tuned the paper's way (`uamctl tune LAW --study seed004-arm`: CMA-ES on the closed-form "
+                "arm, an LSPB and the same noise — not on this study's sinusoids or MuJoCo, so this is a held-out "
+                "test): convergence " + ", ".join(f"{k} {tuned[k][CT]:.3g} s" for k in LAWS)
+                + ", second-half RMS " + ", ".join(f"{k} {tuned[k]['steady_rms_second_half']:.3g}" for k in LAWS)
+                + f" rad. The paper's 'PID never converges' (here: not inside {BAND_RAD} rad to the end of the run) "
+                + ("reproduces" if math.isinf(tuned["pid"][CT]) else "does NOT reproduce")
+                + "; both SMC laws converging in < 1.5 s "
+                + ("reproduces" if max(tuned["abstgsmc"][CT], tuned["ansmc"][CT]) < 1.5 else "does NOT reproduce")
+                + "; ABSTGSMC faster than ANSMC "
+                + ("reproduces." if tuned["abstgsmc"][CT] < tuned["ansmc"][CT] else
+                   "does NOT reproduce (our ANSMC is a reconstruction with the full model-based equivalent control)."))
         free = res.metrics["noise_free"]
         res.notes.append(f"Noise-free, PID (seed 002's gains, stiff for this light arm, its integral takes gravity) "
                          f"converges in {free['pid'][CT]:.3g} s where the paper's PID never did; ANSMC "
@@ -143,9 +162,8 @@ class Seed004Arm:
                          "the global surface removes the reaching phase but its decaying term s(0)e^(−κt), κ = 4 s⁻¹, "
                          "also holds the error back while it decays. The paper gives no band for 'reached zero'.")
         res.notes.append("ANSMC is our reconstruction (the paper gives no equations for it): the proposed law minus "
-                         "the global surface, super-twisting and barrier gain, same λ, k and adaptation rate. "
-                         "Gains of both SMC laws are this arm's defaults, not the paper's GA-tuned Stewart gains; "
-                         "`uamctl tune abstgsmc` runs the paper's kind of tuning on this arm.")
+                         "the global surface, super-twisting and barrier gain; its defaults share ABSTGSMC's λ, k and "
+                         "adaptation rate. The paper's GA-tuned gains are for a Stewart platform and are not used.")
         if ctx.make_figures:
             res.figures.append(plot_traces(ctx.out_dir / f"{self.name}_noise.png",
                                            "seed 004 on our arm: measurement noise var 0.0005, 5 ms", traces["noise"]))

@@ -28,6 +28,7 @@ from uamctl.config.schema import ConfigError
 from uamctl.control.arm.registry import make_arm_law
 from uamctl.control.arm.tuning import FAILED_FITNESS, FitnessWeights, fitness, simulate_closed_loop
 from uamctl.control.arm.types import JointReference, JointState
+from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.vehicle import load_vehicle
 from uamctl.references.lspb import Lspb
@@ -51,6 +52,9 @@ class ArmScenario:
     step_at_s: float = 0.0
     mass_scale: float = 1.0
     payload_kg: float = 0.0
+    noise_var_rad2: float = 0.0
+    """Gaussian measurement noise on the positions (a fixed seed per evaluation: deterministic);
+    > 0 also gives the law the Kalman filter's velocity, told this variance, as in the study."""
 
     def disturbance(self, t_s: float) -> np.ndarray:
         c, s = math.cos(self.disturbance_omega_rad_s * t_s), math.sin(self.disturbance_omega_rad_s * t_s)
@@ -69,8 +73,9 @@ SCENARIOS: dict[str, ArmScenario] = {
     # seed 003's LSPB with the step disturbance (arm_seed003)
     "seed003-arm": ArmScenario("seed003-arm", (0.0, 0.0, 0.0), (math.pi / 3, math.pi / 2, math.pi / 4), 4.0, 6.0,
                                step_disturbance_nm=0.1, step_at_s=2.0),
-    # seed 004's procedure on our arm: the reach-forward LSPB, nominal plant
-    "seed004-arm": ArmScenario("seed004-arm", (0.0, 0.0, 0.0), (math.pi / 2, math.pi / 2, -math.pi / 2), 4.0, 5.0),
+    # seed 004's procedure on our arm: the reach-forward LSPB, nominal plant, the study's noise
+    "seed004-arm": ArmScenario("seed004-arm", (0.0, 0.0, 0.0), (math.pi / 2, math.pi / 2, -math.pi / 2), 4.0, 5.0,
+                               noise_var_rad2=0.0005),
 }
 
 
@@ -96,7 +101,17 @@ class ArmTrackingObjective:
             law = make_arm_law(self.law, model, gains)
         except ConfigError:
             return FAILED
-        run = simulate_closed_loop(law, plant, Lspb(sc.q0_rad, sc.qf_rad, sc.tf_s), sc.duration_s, DT_S, sc.disturbance)
+        measure, estimator = None, None
+        if sc.noise_var_rad2 > 0:
+            rng = np.random.default_rng(0)
+            sigma = math.sqrt(sc.noise_var_rad2)
+
+            def measure(q: np.ndarray) -> np.ndarray:
+                return q + rng.normal(0.0, sigma, q.shape)
+
+            estimator = KalmanVelocity(model.n_joints, KalmanOptions(measurement_var=sc.noise_var_rad2))
+        run = simulate_closed_loop(law, plant, Lspb(sc.q0_rad, sc.qf_rad, sc.tf_s), sc.duration_s, DT_S, sc.disturbance,
+                                   measure, estimator)
         return fitness(run, self.weights)
 
 
