@@ -34,7 +34,7 @@ class ControlConfig:
     takeoff_tolerance_m: float = param(0.15, unit="m", lo=0.02, hi=2.0, doc="take-off is complete within this distance of the target")
     hover_s: float = param(10.0, unit="s", lo=0.0, hi=3600.0, doc="duration of the hover mission")
     square_edge_s: float = param(5.0, unit="s", lo=1.0, hi=60.0, doc="time per edge of the square mission")
-    realtime_priority: int = param(0, lo=0, hi=99, doc="SCHED_FIFO priority of the control thread (Linux; needs CAP_SYS_NICE); 0 = normal scheduling")
+    realtime_priority: int = param(20, lo=0, hi=99, doc="SCHED_FIFO priority of the control thread (Linux; needs CAP_SYS_NICE); 0 = normal scheduling")
     gains_file: str = param("", doc="TOML of law gains (tables named after the laws); empty = the laws' defaults")
 
 
