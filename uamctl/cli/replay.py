@@ -110,6 +110,9 @@ def run(args: argparse.Namespace) -> int:
 
         try:
             files = write_plots(result, args.out)
+        except ImportError:
+            print("uamctl replay: error: plots need matplotlib (install uamctl with its [sim] extra)", file=sys.stderr)
+            return 2
         except OSError as exc:
             print(f"uamctl replay: error: cannot write plots to {args.out}: {exc.strerror}", file=sys.stderr)
             return 2

@@ -34,7 +34,10 @@ _NUMPY = {
 }
 _U16 = struct.Struct("<H")
 _U64 = struct.Struct("<Q")
-_MAX_PLAUSIBLE_SIZE = 16384   # larger than any PX4 message; rejects garbage headers fast
+# Data-section messages are small (the largest PX4 topic is a few kB): a larger size is a
+# damaged header, rejected at once instead of swallowing good records. Definitions (formats,
+# info) may use the whole 16-bit size.
+_MAX_PLAUSIBLE_SIZE = 16384
 _CHAIN = 4                    # well-formed messages in a row that prove a resync point
 
 
@@ -229,7 +232,7 @@ class _Parser:
         while pos + uf.MSG_HEADER_SIZE <= end:
             size, mtype = hdr(buf, pos)
             stop = pos + uf.MSG_HEADER_SIZE + size
-            if mtype not in uf.MESSAGE_TYPES or size == 0 or size > _MAX_PLAUSIBLE_SIZE:
+            if mtype not in uf.MESSAGE_TYPES or size == 0 or (size > _MAX_PLAUSIBLE_SIZE and not self.in_definitions):
                 pos = self._resync(pos, end, f"invalid message header (type {mtype}, size {size})")
                 continue
             if stop > end:

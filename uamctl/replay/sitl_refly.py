@@ -15,6 +15,7 @@ config's safety limits (geofence, maximum altitude), is shorter than 1 s, or abs
 
 from __future__ import annotations
 
+import asyncio
 import math
 import os
 import signal
@@ -133,6 +134,10 @@ def refly(flight: FlightData, *, position_law: str, attitude_law: str, out_dir: 
     from uamctl.replay.pipeline import load_flight, replay
 
     say = say or (lambda _m: None)
+    import importlib.util
+
+    if importlib.util.find_spec("mujoco") is None:
+        raise ReflyError("--sitl needs the built-in simulator, which needs MuJoCo: install uamctl with its [sim] extra")
     ref, notes = logged_reference(flight, max_s)
     config = load_flight_config(config_path)
     fence_n, fence_e = config.safety.fence_half_size_m
@@ -161,9 +166,24 @@ def refly(flight: FlightData, *, position_law: str, attitude_law: str, out_dir: 
     say(f"replay --sitl: SITL started (pid {sitl.pid}), re-flying {ref.t_s[-1]:.1f} s of reference with "
         f"{position_law} + {attitude_law}")
     sink = ULogFlightSink(log_path, start_s=0.0, info={"uam_refly_of": os.path.basename(flight.path)})
+    sitl_exit: list[str] = []
     try:
         async def go():  # noqa: ANN202
-            return await fly(config, mission, make_controller(config), say=say, sink=sink, handle_signals=False)
+            cores: list[Any] = []
+
+            async def watch() -> None:   # a SITL that dies must end the flight, not leave it waiting
+                while sitl.poll() is None:
+                    await asyncio.sleep(0.5)
+                sitl_exit.append(f"the SITL exited (code {sitl.returncode}); see {work / 'sitl_refly_sitl.txt'}")
+                for core in cores:
+                    core.request_stop()
+
+            watcher = asyncio.create_task(watch())
+            try:
+                return await fly(config, mission, make_controller(config), say=say, sink=sink,
+                                 handle_signals=False, on_core=cores.append)
+            finally:
+                watcher.cancel()
 
         result = run_loop(go())
     finally:
@@ -177,8 +197,9 @@ def refly(flight: FlightData, *, position_law: str, attitude_law: str, out_dir: 
                 sitl.wait()
     flown = load_flight(log_path)
     mission_segs = [m for m in flown.modes if m.name == "app:mission"]
-    summary: dict[str, Any] = {"sitl_log": str(log_path), "flight_success": result.success,
-                               "final_state": result.final_state, "failure": result.failure, "notes": notes}
+    failure = "; ".join(x for x in (result.failure, *sitl_exit) if x)
+    summary: dict[str, Any] = {"sitl_log": str(log_path), "flight_success": result.success and not sitl_exit,
+                               "final_state": result.final_state, "failure": failure, "notes": notes}
     if not mission_segs or flown.position is None:
         summary["notes"].append("the SITL flight never reached the mission phase: no comparison")
         return summary
