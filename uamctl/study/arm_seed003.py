@@ -185,6 +185,8 @@ class Seed003Arm:
                          f"SMC with the validated 1.1 × τ0 tracks: max |e| {m['smc (τ0 = 1.1 × eq. 33)']['max_abs_error']:.3g} rad.")
         ch = res.metrics[chat]
         sat = f"sat, Φ = {PHI_RAD_S:g} rad/s"
+        m0, _h0 = model.terms(np.zeros(3), np.zeros(3))
+        loop_gain = DT_S * model.torque_limit_nm / (PHI_RAD_S * np.diag(m0))
 
         def tot(v: str, e: str) -> float:
             return ch[f"{v} / {e}"]["iadu_sum"]
@@ -201,10 +203,11 @@ class Seed003Arm:
                          + " With a "
                          f"boundary layer: IADU Σ {tot(sat, 'true velocity'):.4g} (true), {tot(sat, 'backward euler'):.4g} "
                          f"(backward Euler), {tot(sat, 'kalman'):.4g} (Kalman), {tot(sat, 'levant'):.4g} (Levant). "
-                         + ("The true velocity still chatters most: the full-supply τ0/Φ over joint inertias of "
-                            "0.004-0.013 kg·m² is a loop gain Δt·τ0/(Φ·M) > 2 at 5 ms, a sampled-data limit cycle. On our "
-                            "arm the chattering comes from the gain and the sample time, not from the differentiator: the "
-                            "paper's diagnosis does not reproduce; the smoother estimators lower IADU by lagging."
+                         + ("The true velocity still chatters most: the surface's sampled loop gain "
+                            f"Δt·τ0/(Φ·M_jj) is {' / '.join(f'{x:.2f}' for x in loop_gain)} on joints 1/2/3 (> 2: the sampled "
+                            "surface diverges into a limit cycle at the supply; 1-2: it overshoots every sample). On our arm the chattering comes from "
+                            "the gain and the sample time, not from the differentiator: the paper's diagnosis does not "
+                            "reproduce; the smoother estimators lower IADU by lagging."
                             if tot(sat, "true velocity") > tot(sat, "backward euler") else
                             "Here backward Euler chatters more than the true velocity: the paper's diagnosis holds."))
         if ctx.make_figures:
