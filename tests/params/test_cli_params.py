@@ -61,6 +61,7 @@ def test_check_apply_check_pull(tmp_path, capsys) -> None:
         assert _cli("check", srv.port, path) == 1
         out = capsys.readouterr().out
         assert "3 differ" in out and "MAV_1_CONFIG" in out and "COM_DISARM_LAND" not in out.split("differ")[1]
+        assert "warning" not in out
         assert _cli("apply", srv.port, path) == 0
         out = capsys.readouterr().out
         assert "set 3 of 3 parameters" in out
@@ -108,3 +109,11 @@ def test_silent_vehicle_is_a_clear_error(tmp_path, capsys) -> None:
         sock.close()
     assert rc == 2
     assert "parameter download failed: no PARAM_VALUE from 1/1 after 3 requests" in capsys.readouterr().err
+
+
+def test_other_vehicle_id_is_warned(tmp_path, capsys) -> None:
+    path = tmp_path / "v2.params"
+    path.write_text(FILE.replace("1\t1\t", "2\t1\t"))
+    with UdpServer(FakePx4Params()) as srv:
+        assert _cli("check", srv.port, path) == 1
+    assert "names vehicle/component [(2, 1)], the target is 1/1" in capsys.readouterr().out

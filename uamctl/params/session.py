@@ -101,6 +101,10 @@ async def run_action(args: argparse.Namespace, out: TextIO) -> int:
             print(f"wrote {len(vehicle)} parameters to {args.file} ({verdict[listing.hash_ok]})", file=out)
             return 0
         assert params_file is not None
+        ids = {(e.vehicle_id, e.component_id) for e in params_file.entries}
+        if ids - {(args.target_system, args.target_component)}:
+            print(f"warning: {args.file} names vehicle/component {sorted(ids)}, the target is "
+                  f"{args.target_system}/{args.target_component}: comparing by name anyway", file=out)
         diffs = differences(params_file, vehicle)
         print(f"{len(params_file.entries)} parameters in {args.file}, {len(vehicle)} on the vehicle, "
               f"{len(diffs)} differ", file=out)
