@@ -24,6 +24,12 @@ UINT16_MAX = 65535
 
 # Earth field at the SIH start location (Zurich, WMM): 0.216 G north, 0.016 G east, 0.426 G down.
 MAG_NED_GAUSS = np.array([0.216, 0.016, 0.426])
+_MAG_NED = (0.216, 0.016, 0.426)
+_Q_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+# ODOMETRY covariances (upper-right triangles, diagonal at 0, 6, 11, 15, 18, 20): position 0.1 m,
+# attitude 0.02 rad, velocity 0.05 m/s, rate 0.01 rad/s (1 sigma) - the estimator's noise scale.
+_POSE_COV = tuple(0.01 if i in (0, 6, 11) else 0.0004 if i in (15, 18, 20) else 0.0 for i in range(21))
+_VEL_COV = tuple(0.0025 if i in (0, 6, 11) else 0.0001 if i in (15, 18, 20) else 0.0 for i in range(21))
 
 
 @dataclass(slots=True)
@@ -53,26 +59,34 @@ def reproject(lat0_deg: float, lon0_deg: float, north_m: float, east_m: float) -
 
 
 def euler_zyx(q: Vec) -> tuple[float, float, float]:
-    w, x, y, z = (float(v) for v in q)
+    w, x, y, z = q.tolist()
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
 
 
-def dcm(q: Vec) -> Vec:
-    w, x, y, z = (float(v) for v in q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def _f(v: float) -> float:
     return float(v) if math.isfinite(v) else 0.0
+
+
+def _f3(a: Vec) -> tuple[float, float, float]:
+    """Three finite Python floats of a (3,) array (non-finite -> 0). Streams run at up to
+    100 Hz per link: plain floats are several times cheaper than numpy scalars here."""
+    x, y, z = a.tolist()
+    isf = math.isfinite
+    return (x if isf(x) else 0.0, y if isf(y) else 0.0, z if isf(z) else 0.0)
+
+
+def _ned_to_frd(q: Vec, v: tuple[float, float, float]) -> tuple[float, float, float]:
+    """R(q)ᵀ·v for the FRD->NED quaternion q (w, x, y, z), in plain floats."""
+    w, x, y, z = q.tolist()
+    a, b, c = v
+    return (
+        (1 - 2 * (y * y + z * z)) * a + 2 * (x * y + w * z) * b + 2 * (x * z - w * y) * c,
+        2 * (x * y - w * z) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z + w * x) * c,
+        2 * (x * z + w * y) * a + 2 * (y * z - w * x) * b + (1 - 2 * (x * x + y * y)) * c,
+    )
 
 
 def _clamp_int(v: float, lo: int, hi: int) -> int:
@@ -93,17 +107,17 @@ def attitude(now_s: float, est: EstimatorOutput | None) -> M.MAVLink_message | N
     if est is None:
         return None
     r, p, y = euler_zyx(est.q_wxyz)
-    w = est.angular_velocity_frd_rad_s
-    return M.MAVLink_attitude_message(time_boot_ms(now_s), r, p, y, _f(w[0]), _f(w[1]), _f(w[2]))
+    wx, wy, wz = _f3(est.angular_velocity_frd_rad_s)
+    return M.MAVLink_attitude_message(time_boot_ms(now_s), r, p, y, wx, wy, wz)
 
 
 def attitude_quaternion(now_s: float, est: EstimatorOutput | None) -> M.MAVLink_message | None:
     if est is None:
         return None
-    q = [float(v) for v in est.q_wxyz]
-    w = est.angular_velocity_frd_rad_s
+    q = est.q_wxyz.tolist()
+    wx, wy, wz = _f3(est.angular_velocity_frd_rad_s)
     return M.MAVLink_attitude_quaternion_message(
-        time_boot_ms(now_s), q[0], q[1], q[2], q[3], _f(w[0]), _f(w[1]), _f(w[2]), [0.0, 0.0, 0.0, 0.0]
+        time_boot_ms(now_s), q[0], q[1], q[2], q[3], wx, wy, wz, [0.0, 0.0, 0.0, 0.0]
     )
 
 
@@ -111,61 +125,54 @@ def local_position_ned(now_s: float, est: EstimatorOutput | None) -> M.MAVLink_m
     # PX4 streams LOCAL_POSITION_NED only while the local position is valid (xy or z).
     if est is None or not (est.xy_valid or est.z_valid):
         return None
-    p, v = est.position_ned_m, est.velocity_ned_m_s
     return M.MAVLink_local_position_ned_message(
-        time_boot_ms(now_s), _f(p[0]), _f(p[1]), _f(p[2]), _f(v[0]), _f(v[1]), _f(v[2])
+        time_boot_ms(now_s), *_f3(est.position_ned_m), *_f3(est.velocity_ned_m_s)
     )
 
 
 def odometry(now_s: float, est: EstimatorOutput | None) -> M.MAVLink_message | None:
     if est is None or not (est.xy_valid or est.z_valid):
         return None
-    p = est.position_ned_m
-    q = [float(v) for v in est.q_wxyz]
+    px, py, pz = _f3(est.position_ned_m)
     # PX4 ODOMETRY.hpp: velocity expressed in the child frame (BODY_FRD).
-    v_body = dcm(est.q_wxyz).T @ est.velocity_ned_m_s
-    w = est.angular_velocity_frd_rad_s
-    pose_cov = [0.0] * 21
-    vel_cov = [0.0] * 21
-    for i, idx in enumerate((0, 6, 11, 15, 18, 20)):
-        pose_cov[idx] = 0.01 if i < 3 else 0.0004
-        vel_cov[idx] = 0.0025 if i < 3 else 0.0001
+    vx, vy, vz = _ned_to_frd(est.q_wxyz, _f3(est.velocity_ned_m_s))
+    wx, wy, wz = _f3(est.angular_velocity_frd_rad_s)
     return M.MAVLink_odometry_message(
         time_usec(now_s), M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_FRD,
-        _f(p[0]), _f(p[1]), _f(p[2]), q, _f(v_body[0]), _f(v_body[1]), _f(v_body[2]),
-        _f(w[0]), _f(w[1]), _f(w[2]), pose_cov, vel_cov, 0, M.MAV_ESTIMATOR_TYPE_NAIVE, 100,
+        px, py, pz, est.q_wxyz.tolist(), vx, vy, vz, wx, wy, wz,
+        list(_POSE_COV), list(_VEL_COV), 0, M.MAV_ESTIMATOR_TYPE_NAIVE, 100,
     )
 
 
 def highres_imu(now_s: float, imu: ImuSample | None, est: EstimatorOutput | None) -> M.MAVLink_message | None:
     if imu is None:
         return None
-    a, g = imu.accel_frd_m_s2, imu.gyro_frd_rad_s
-    q = est.q_wxyz if est is not None else np.array([1.0, 0.0, 0.0, 0.0])
-    mag = dcm(q).T @ MAG_NED_GAUSS
+    q = est.q_wxyz if est is not None else _Q_IDENTITY
+    mx, my, mz = _ned_to_frd(q, _MAG_NED)
     alt_m = 0.0
     if est is not None and math.isfinite(est.ref_alt_m):
-        alt_m = est.ref_alt_m - float(est.position_ned_m[2])
+        alt_m = est.ref_alt_m - _f3(est.position_ned_m)[2]
     pressure_hpa = STANDARD_PRESSURE_HPA * (1.0 - 2.25577e-5 * alt_m) ** 5.25588
     return M.MAVLink_highres_imu_message(
-        time_usec(imu.time_s), _f(a[0]), _f(a[1]), _f(a[2]), _f(g[0]), _f(g[1]), _f(g[2]),
-        float(mag[0]), float(mag[1]), float(mag[2]), pressure_hpa, 0.0, alt_m, 35.0, 0x1FFF, 0,
+        time_usec(imu.time_s), *_f3(imu.accel_frd_m_s2), *_f3(imu.gyro_frd_rad_s),
+        mx, my, mz, pressure_hpa, 0.0, alt_m, 35.0, 0x1FFF, 0,
     )
 
 
 def global_position_int(now_s: float, est: EstimatorOutput | None, home_alt_m: float) -> M.MAVLink_message | None:
     if est is None or not est.xy_valid:
         return None
-    lat, lon = reproject(est.ref_lat_deg, est.ref_lon_deg, float(est.position_ned_m[0]), float(est.position_ned_m[1]))
-    alt_m = est.ref_alt_m - float(est.position_ned_m[2])
-    v = est.velocity_ned_m_s
+    n, e, d = _f3(est.position_ned_m)
+    lat, lon = reproject(est.ref_lat_deg, est.ref_lon_deg, n, e)
+    alt_m = est.ref_alt_m - d
+    vn, ve, vd = _f3(est.velocity_ned_m_s)
     _, _, yaw = euler_zyx(est.q_wxyz)
     hdg = (math.degrees(yaw) % 360.0) * 100.0
     return M.MAVLink_global_position_int_message(
         time_boot_ms(now_s), int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt_m * 1000)),
         int(round((alt_m - home_alt_m) * 1000)),
-        _clamp_int(v[0] * 100, -32768, 32767), _clamp_int(v[1] * 100, -32768, 32767),
-        _clamp_int(v[2] * 100, -32768, 32767), _clamp_int(hdg, 0, 35999),
+        _clamp_int(vn * 100, -32768, 32767), _clamp_int(ve * 100, -32768, 32767),
+        _clamp_int(vd * 100, -32768, 32767), _clamp_int(hdg, 0, 35999),
     )
 
 

@@ -486,3 +486,19 @@ def test_param_change_announced_on_other_links_not_echoed_twice(make_rig):
     assert b.server.next_deadline() == -math.inf
     out_b = _param_values(b.run(0.05))
     assert [(p.param_id, round(p.param_value, 6)) for p in out_b] == [("MPC_THR_HOVER", 0.4)]
+
+
+def test_odometry_velocity_in_body_frame_and_highres_mag(make_rig):
+    import dataclasses
+
+    from sitl.mavlink_server import telemetry as tm
+    rig = make_rig()
+    yaw = math.pi / 2
+    est = dataclasses.replace(rig.server.telemetry.estimate, q_wxyz=np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]),
+                              velocity_ned_m_s=np.array([1.0, 0.0, 0.5]))
+    odo = tm.odometry(1.0, est)
+    # Heading east: a northward velocity is to the body's left (-y); down stays down.
+    assert (odo.vx, odo.vy, odo.vz) == pytest.approx((0.0, -1.0, 0.5), abs=1e-9)
+    assert (odo.frame_id, odo.child_frame_id) == (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_FRD)
+    imu = tm.highres_imu(1.0, rig.server.telemetry.imu, est)
+    assert (imu.xmag, imu.ymag, imu.zmag) == pytest.approx((0.016, -0.216, 0.426), abs=1e-9)
