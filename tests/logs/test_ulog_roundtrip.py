@@ -239,3 +239,14 @@ def test_appended_data_segments() -> None:
     assert list(t.data["v[0].x"])[-1] == 24.0
     assert any("appended" in w for w in ours.warnings)
     assert not ours.file_corruption
+
+
+def test_unknown_new_message_type_is_skipped_not_corruption() -> None:
+    enc = ULogEncoder([MODE], start_timestamp_us=0)
+    msgs = [enc.data("uam_mode", 100 * (i + 1), [i % 20, 1, 0, False]) for i in range(20)]
+    future = uw._message(ord("X"), b"\x01\x02\x03\x04\x05")     # a message type from a newer ULog
+    data = enc.definitions() + b"".join(msgs[:10]) + future + b"".join(msgs[10:])
+    log = read_ulog(data)
+    assert not log.file_corruption and len(log.topic("uam_mode")) == 20
+    assert log.warnings == ["skipped 1 message(s) of unknown type 'X' (newer ULog format?)"]
+    assert len(ULog(io.BytesIO(data)).get_dataset("uam_mode").data["timestamp"]) == 20   # pyulog agrees

@@ -186,6 +186,7 @@ class _Parser:
         self.subs: dict[int, _Subscription] = {}
         self.in_definitions = True
         self.seen_data_timestamp = 0
+        self.unknown_types: dict[str, int] = {}
 
     # ---- top level -------------------------------------------------------------------------
     def parse(self) -> ULogFile:
@@ -223,6 +224,7 @@ class _Parser:
                             start_timestamp_us=self.log.start_timestamp_us)
         self.log.last_timestamp_us = self.log.start_timestamp_us
         self.subs.clear()
+        self.unknown_types.clear()
         self.in_definitions = True
 
     def _parse_segment(self, pos: int, end: int, first: bool) -> int:
@@ -232,6 +234,13 @@ class _Parser:
         while pos + uf.MSG_HEADER_SIZE <= end:
             size, mtype = hdr(buf, pos)
             stop = pos + uf.MSG_HEADER_SIZE + size
+            if (mtype not in uf.MESSAGE_TYPES and 0 < size <= _MAX_PLAUSIBLE_SIZE and 65 <= mtype <= 90
+                    and stop <= end and self._chain_ok(stop, end)):
+                # an upper-case type this reader does not know, followed by well-formed messages: a
+                # message type added to ULog after this reader was written; skipped, not corruption
+                self.unknown_types[chr(mtype)] = self.unknown_types.get(chr(mtype), 0) + 1
+                pos = stop
+                continue
             if mtype not in uf.MESSAGE_TYPES or size == 0 or (size > _MAX_PLAUSIBLE_SIZE and not self.in_definitions):
                 pos = self._resync(pos, end, f"invalid message header (type {mtype}, size {size})")
                 continue
@@ -521,6 +530,8 @@ class _Parser:
         self.subs[msg_id] = _Subscription(name, multi_id, msg_id, fields, min_size, max_size, ts_offset)
 
     def _finish(self) -> None:
+        for t, count in sorted(self.unknown_types.items()):
+            self.log.warnings.append(f"skipped {count} message(s) of unknown type {t!r} (newer ULog format?)")
         for sub in self.subs.values():
             if not sub.count:
                 continue
