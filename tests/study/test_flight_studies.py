@@ -82,6 +82,28 @@ def test_model_terms_match_the_lagrangian_model():
         np.testing.assert_allclose(c_xi, 0.0, atol=1e-9)  # no velocity, no Coriolis or damping force
 
 
+def test_attitude_stand_holds_the_attitude_against_the_arm_load():
+    """On the stand with 130 g on the rear-left arm and a level reference, IBSSMC (integral action)
+    holds the attitude within 1°, and its steady torque is the gravity moment about the pivot (the
+    body origin) that MuJoCo's own bias gives for the loaded vehicle: the load (0.13 kg·g·0.177 m
+    on roll and pitch) plus the stowed arm's offset on pitch."""
+    from sitl.physics.disturbances import Disturbances, mass_at_rotor
+    from uamctl.references.attitude_sinusoid import AttitudeSinusoid, AttitudeSinusoidParams
+    from uamctl.study.flight_model import run_attitude_stand
+
+    level = AttitudeSinusoid(AttitudeSinusoidParams(roll_amplitude_deg=0.0, pitch_amplitude_deg=0.0, yaw_amplitude_deg=0.0))
+    pm = mass_at_rotor(V, 1, 0.13)
+    r = run_attitude_stand("ibssmc", level, 4.0, point_masses=(pm,))
+    assert np.max(np.abs(r.euler_rad[-100:])) < math.radians(1.0)
+    loaded = Plant(V, timestep_s=0.0005, disturbances=Disturbances(point_masses=(pm,)))
+    loaded.reset(position_ned_m=(0.0, 0.0, -2.0), joint_rad=HOME)
+    view = MujocoXi(loaded.model, loaded.data, 3)
+    xi0, _ = view.state()
+    _, _, g = view.terms(xi0, np.zeros(9))
+    np.testing.assert_allclose(r.torque_nm[-1, 0:2], g[3:5], atol=0.01)
+    assert abs(g[3]) == pytest.approx(0.13 * 9.80665 * 0.17677669529663687, rel=0.02)
+
+
 def test_gravity_compensating_force_holds_the_vehicle_still():
     """τ = G(ξ) of the independent Lagrangian model, mapped to MuJoCo's DOFs, keeps the vehicle and
     the arm still for a second (unforced, it would fall 4.9 m)."""
@@ -133,6 +155,7 @@ def test_seed000_study_at_reduced_length(tmp_path, name):
             assert r.metrics[f"{level}_nominal"][law]["peak_input"] > 1.0
     # 0.5 s of the run: the initial 0.5 m error is still being removed (no law converges in 0.5 s)
     assert r.metrics["model_nominal"]["gftsmc"]["steady_error_max"] > 0.05
+    assert math.isinf(r.metrics["model_nominal"]["gftsmc"]["convergence_time_s"])
 
 
 @pytest.mark.timeout(300)
@@ -141,10 +164,12 @@ def test_seed001_study_at_reduced_length(tmp_path):
 
     r = get_study("seed001-attitude").run(StudyContext(out_dir=tmp_path, duration_scale=0.02))
     laws = ("pid", "bsc", "ibssmc", "ttc", "iohtc")
-    _check_result(r, ("flight_load130g",), laws, 4)
-    m = r.metrics["flight_load130g"]
-    for law in laws:
-        assert m[law]["airborne"] == 1.0
-        assert m[law]["max_abs_error_roll_rad"] < math.radians(10.0)
-    assert all(m["ibssmc"][f"rpd_iadu_{a}_percent"] == 0.0 for a in ("roll", "pitch", "yaw"))
-    assert len(r.tables) == 3
+    _check_result(r, ("flight_load130g", "model_stand_load130g"), laws, 6)
+    for cond in ("flight_load130g", "model_stand_load130g"):
+        m = r.metrics[cond]
+        for law in laws:
+            assert m[law]["max_abs_error_roll_rad"] < math.radians(10.0)
+            assert m[law]["iadu_roll"] > 0.0
+        assert all(m["ibssmc"][f"rpd_iadu_{a}_percent"] == 0.0 for a in ("roll", "pitch", "yaw"))
+    assert all(r.metrics["flight_load130g"][law]["airborne"] == 1.0 for law in laws)
+    assert len(r.tables) == 4

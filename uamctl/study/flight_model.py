@@ -132,7 +132,7 @@ class MujocoXi:
         d = self.dofs
         qp, qv = self.data.qpos, self.data.qvel
         a, b = d.free_qpos, d.free_qvel
-        x, y, z, phi, theta, psi = (float(v) for v in xi[0:6])
+        x, y, z, phi, theta, psi = xi[0:6].tolist()
         qp[a:a + 3] = (y, x, -z)
         # q_NED_FRD of R = Rz(ψ)Ry(θ)Rx(φ), then ENU/FLU: √½·(−(w+z), −(x+y), y−x, z−w), the
         # closed form of sitl.physics.frames.quat_ned_frd_to_enu_flu
@@ -146,11 +146,11 @@ class MujocoXi:
         k = math.sqrt(0.5)
         qp[a + 3:a + 7] = (-k * (w + qz), -k * (qx + qy), k * (qy - qx), k * (qz - w))
         qp[d.arm_qpos] = xi[6:]
-        pd, td, yd = float(xi_dot[3]), float(xi_dot[4]), float(xi_dot[5])
+        vn, ve, vd, pd, td, yd = xi_dot[0:6].tolist()
         st, ct = math.sin(theta), math.cos(theta)
         sph, cph = math.sin(phi), math.cos(phi)
         p_, q_, r_ = pd - st * yd, cph * td + sph * ct * yd, -sph * td + cph * ct * yd
-        qv[b:b + 6] = (float(xi_dot[1]), float(xi_dot[0]), -float(xi_dot[2]), p_, -q_, -r_)
+        qv[b:b + 6] = (ve, vn, -vd, p_, -q_, -r_)
         qv[d.arm_qvel] = xi_dot[6:]
 
     def terms(self, xi: np.ndarray, xi_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -161,27 +161,27 @@ class MujocoXi:
         ``G`` is unaffected, and the same physics the nominal vehicle file declares.
         """
         m, dd = self.model, self.data
-        self.set_state(xi, self._zero)
-        mujoco.mj_fwdPosition(m, dd)
-        idx = self._idx
-        # gravity alone: the bias at zero velocity (mj_rne reads the com velocities, so refresh them)
-        mujoco.mj_comVel(m, dd)
-        mujoco.mj_rne(m, dd, 0, dd.qfrc_bias)
-        t = self._t
-        t[3:6, 3:6] = F_FRD_FLU @ _w(float(xi[3]), float(xi[4]))
-        g_xi = t.T @ dd.qfrc_bias[idx]
         self.set_state(xi, xi_dot)
+        mujoco.mj_fwdPosition(m, dd)
         mujoco.mj_fwdVelocity(m, dd)
         mujoco.mj_fwdActuation(m, dd)
         mujoco.mj_fullM(m, dd, self._mfull)
+        idx = self._idx
+        t = self._t
+        t[3:6, 3:6] = F_FRD_FLU @ _w(float(xi[3]), float(xi[4]))
         mq = self._mfull[self._mesh]
         td_xid = self._td_xid
         td_xid[3:6] = F_FRD_FLU @ _w_dot(float(xi[3]), float(xi[4]), float(xi_dot[3]), float(xi_dot[4])) @ xi_dot[3:6]
-        m_xi = t.T @ mq @ t
         # the known velocity forces of the nominal vehicle (joint and servo back-EMF damping of the
         # unpowered servos, still-air body drag) belong to the model: h = C ξ̇ + G − f_passive
         h_q = dd.qfrc_bias[idx] - dd.qfrc_passive[idx] - dd.qfrc_actuator[idx]
+        m_xi = t.T @ mq @ t
         h_xi = t.T @ (mq @ td_xid + h_q)
+        # gravity alone: the bias at zero velocity (mj_rne reads the com velocities: refresh them)
+        dd.qvel[:] = 0.0
+        mujoco.mj_comVel(m, dd)
+        mujoco.mj_rne(m, dd, 0, dd.qfrc_bias)
+        g_xi = t.T @ dd.qfrc_bias[idx]
         return m_xi, h_xi - g_xi, g_xi
 
     def generalized_to_qfrc(self, xi: np.ndarray, tau_xi: np.ndarray) -> np.ndarray:
@@ -344,3 +344,93 @@ def run_model_level(law_name: str, trajectory, duration_s: float, *, disturbance
         out_tb[k] = bool(np.any(law.status().terminal_bounded))
     out_sat = bounds.exceeded_many(out_xi, out_tau)
     return ModelRun(out_t, out_e, out_xi, out_ref, out_tau, out_sat, out_tb, time.perf_counter() - t_wall)
+
+
+# ------------------------------------------------------------------------------------------------
+# Seed 001 at model level: an attitude test stand
+# ------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class StandRun:
+    """Samples at every law update: Euler angles and their reference (rad), the law's torque."""
+
+    t_s: np.ndarray
+    euler_rad: np.ndarray        # (N, 3)
+    euler_ref_rad: np.ndarray    # (N, 3)
+    torque_nm: np.ndarray        # (N, 3) body FRD, as applied
+    saturated: np.ndarray        # (N,) the law clamped its torque
+    wall_time_s: float
+
+
+def run_attitude_stand(law_name: str, reference, duration_s: float, *, point_masses=(),  # type: ignore[no-untyped-def]
+                       law_period_s: float = 0.004, dt_s: float = 0.0005, seed: int = 0,
+                       hold_gains: tuple[float, float] = (400.0, 40.0), vehicle=None) -> StandRun:  # type: ignore[no-untyped-def]
+    """The attitude law's torque straight on the MuJoCo body, translation held (a 3-DOF test stand).
+
+    The body origin is held at 2 m by a stiff spring-damper force (``hold_gains`` = N/m, N·s/m per
+    kg of flying mass, plus the nominal weight), the arm joints at home by the nominal joint gravity
+    of the start pose plus a spring-damper (5 % of those gains, per joint); the body's rotation is free under the law's torque
+    ``torque_frd_nm`` (held ``law_period_s``, the companion's 250 Hz). Mass fixed on the frame
+    (``point_masses``) is the unknown load: its weight pulls the stand's pivot, its offset puts a
+    torque on the body the law must reject. The law reads the truth (no estimator, no rate loop).
+    """
+    import time
+
+    from sitl.physics.disturbances import Disturbances
+    from sitl.physics.plant import Plant
+    from uamctl.control.registry import make_attitude_law
+    from uamctl.control.types import AttitudeState
+    from uamctl.model.vehicle import load_vehicle
+
+    t_wall = time.perf_counter()
+    v = vehicle if vehicle is not None else load_vehicle()
+    truth = Plant(v, timestep_s=dt_s, seed=seed, disturbances=Disturbances(point_masses=tuple(point_masses)))
+    nominal = Plant(v, timestep_s=dt_s, seed=seed)
+    home = np.array([lk.home_rad for lk in v.arm.links])
+    e0 = reference.euler(0.0)[0]
+    truth.reset(position_ned_m=(0.0, 0.0, -2.0), yaw_rad=e0[2], joint_rad=home)
+    tv = MujocoXi(truth.model, truth.data, truth.n_joints)
+    nv_ = MujocoXi(nominal.model, nominal.data, nominal.n_joints)
+    law = make_attitude_law(law_name)
+    kp, kd = hold_gains
+    m_fly = v.total_mass_kg
+    every = max(1, int(round(law_period_s / dt_s)))
+    n = int(round(duration_s / law_period_s))
+    out_t = np.empty(n)
+    out_e, out_r, out_u = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    out_s = np.zeros(n, dtype=bool)
+    p_hold = np.array([0.0, 0.0, -2.0])
+    # the nominal weight and joint gravity at the start pose (the stand's spring takes the rest:
+    # the joint gravity changes by ~1 % over the ±10° of the reference)
+    xi0, _ = tv.state()
+    _, _, g_xi = nv_.terms(xi0, np.zeros(tv.n))
+    for k in range(n):
+        t = k * law_period_s
+        ref = reference.sample(t)
+        xi, xid = tv.state()
+        q = tuple(float(c) for c in _quat_of_euler(xi[3], xi[4], xi[5]))
+        w_frd = _w(float(xi[3]), float(xi[4])) @ xid[3:6]
+        cmd = law.update(AttitudeState(q, (float(w_frd[0]), float(w_frd[1]), float(w_frd[2]))), ref, law_period_s)  # type: ignore[arg-type]
+        n_body = np.asarray(cmd.torque_frd_nm)
+        # held: translation and joints; free: rotation under the law's torque
+        tau = np.zeros(tv.n)
+        tau[0:3] = g_xi[0:3] - m_fly * (kp * (xi[0:3] - p_hold) + kd * xid[0:3])
+        tau[6:] = g_xi[6:] - kp * 0.05 * (xi[6:] - home) - kd * 0.05 * xid[6:]
+        qf = tv.generalized_to_qfrc(xi, tau)
+        qf[3:6] = (n_body[0], -n_body[1], -n_body[2])  # body torque FRD → FLU
+        truth.data.qfrc_applied[tv.dofs.qvel_index] = qf
+        truth.advance(every)
+        out_t[k] = t
+        out_e[k] = xi[3:6]
+        out_r[k] = ref.euler_rad
+        out_u[k] = n_body
+        out_s[k] = any(cmd.saturated)
+    return StandRun(out_t, out_e, out_r, out_u, out_s, time.perf_counter() - t_wall)
+
+
+def _quat_of_euler(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)

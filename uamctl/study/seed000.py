@@ -10,7 +10,8 @@ and with "parameter changes and external disturbances", at two levels reported s
   the rotors and servos can give is reported as the saturation time.
 * **flight level** (``uamctl.study.flight_sitl``): the companion's position law (+ IOHTC attitude
   law, the product's) → body rates + thrust → the SITL's PX4 rate loop and allocator → rotors,
-  physics at 0.5 ms, companion at 250 Hz, scored on the truth.
+  physics at 0.5 ms, companion at 250 Hz, scored on the truth. Each condition's take-off is
+  flown once; the three laws continue from forked copies of the same hover.
 
 Both levels start the experiment with the same initial error (``INITIAL_OFFSET_NED_M``: the paper's
 overshoot and convergence time are properties of the response to an initial error; its initial
@@ -46,6 +47,7 @@ DISTURBANCE_TEXT = ("airframe mass +20 % and inertia +20 % (the laws keep the no
                     "held in the gripper (unknown to the laws), a steady 3 m/s wind from the south (drag "
                     "force 0.35 N·s/m × 3 m/s ≈ 1.05 N north) with 0.5 m/s RMS gusts (τ = 2 s, seeded)")
 STEADY_WINDOW_S = 1.0
+COARSE_BAND_M = 0.05   # a second convergence band: the flight level flies on a 2 cm-σ estimate
 ACCURACY = SEED000_THRESHOLDS["accuracy"]
 ROBUSTNESS = SEED000_THRESHOLDS["robustness_deviation"]
 AXES = ("x", "y", "z")
@@ -143,6 +145,7 @@ def trace_metrics(tr: Trace) -> dict[str, float]:
     m: dict[str, float] = {}
     tail = t >= t[-1] - STEADY_WINDOW_S
     conv = np.atleast_1d(convergence_time(t, e, band=ACCURACY))
+    conv5 = np.atleast_1d(convergence_time(t, e, band=COARSE_BAND_M))
     ov = overshoot(e)
     peak = np.max(np.abs(tr.input), axis=0)
     var = np.atleast_1d(iadu(t, tr.input))
@@ -160,6 +163,7 @@ def trace_metrics(tr: Trace) -> dict[str, float]:
     m["accuracy_pass"] = float(m["steady_error_max"] < ACCURACY)
     m["overshoot"] = float(np.max(ov))
     m["convergence_time_s"] = float(np.max(conv))
+    m["convergence_time_5cm_s"] = float(np.max(conv5))
     m["peak_input"] = float(np.max(peak))
     m["saturation_time_s"] = saturation_time(t, tr.saturated)
     m["motor_saturation_time_s"] = saturation_time(t, tr.motor_saturated)
@@ -229,6 +233,7 @@ class _Seed000:
             if self.path == "square":
                 rows.append((law, _fmt_pair(a["overshoot"], p.get("overshoot")),
                              _fmt_pair(a["convergence_time_s"], p.get("convergence_time_s")),
+                             _f(a["convergence_time_5cm_s"]),
                              _fmt_pair(a["steady_error_z"], p.get("steady_error_z")),
                              _fmt_pair(a["peak_input"], p.get("peak_input")),
                              _fmt_pair(b["peak_input"], p.get("peak_input_disturbed")),
@@ -236,15 +241,18 @@ class _Seed000:
             else:
                 rows.append((law, _fmt_pair(a["steady_error_max"], p.get("steady_error_max")),
                              _fmt_pair(a["steady_error_z"], p.get("steady_error_z")),
-                             _f(a["convergence_time_s"]), _f(a["peak_input"]), _f(b["peak_input"]),
+                             _f(a["convergence_time_s"]), _f(a["convergence_time_5cm_s"]), _f(a["peak_input"]),
+                             _f(b["peak_input"]),
                              _f(b["robustness_deviation"]), _f(a["saturation_time_s"]), _f(b["saturation_time_s"])))
         input_name = "τ_xyz (N)" if level == "model" else "m·a_cmd (N)"
         if self.path == "square":
-            cols = ("law", "overshoot m (ours / paper)", "convergence s (ours / paper)", "steady z error m (ours / paper)",
+            cols = ("law", "overshoot m (ours / paper)", "convergence s (ours / paper)", "convergence to 5 cm s",
+                    "steady z error m (ours / paper)",
                     f"peak {input_name} (ours / paper)", "peak, disturbed (ours / paper)", "robustness dev. m (< 0.02)",
                     "saturation s", "saturation s, disturbed")
         else:
             cols = ("law", "steady |e| max m (ours / paper)", "steady z error m (ours / paper)", "convergence s",
+                    "convergence to 5 cm s",
                     f"peak {input_name}", "peak, disturbed", "robustness dev. m (< 0.02)", "saturation s",
                     "saturation s, disturbed")
         sat_meaning = ("time τ asked more than the rotors/servos can give (τ not clamped, as the paper)" if level == "model"
@@ -315,12 +323,22 @@ class _Seed000:
             "(a real quadrotor must tilt). The arm's pitch joints swing ±0.2 rad at 0.5 rad/s about the home pose "
             "(the coupling disturbance); joint damping and the unpowered servos' back-EMF are in the law's model "
             "(the nominal MuJoCo vehicle), the truth carries the disturbance.",
-            "Flight level: GFTSMC/FTSMC/SMC position laws with the product's IOHTC attitude law, through PX4's "
-            "rate loop and allocator, scored on the physics truth in the EKF frame; the estimate's own error "
+            "Flight level: take-off and hover at the start point (0.5 m off the path) with the product's laws, then "
+            "each position law starts fresh from a forked copy of that same hover, with the product's IOHTC "
+            "attitude law, through PX4's rate loop and allocator (firmware_params/uam_s500_xl430.params), at "
+            "250 Hz, physics 0.5 ms; scored on the physics truth in the EKF frame; the estimate's own error "
             "(σ 2 cm, τ 5 s Gauss-Markov, sitl.sensors.estimator) stays in the score, as it does for a user. "
             f"Steady |e| max at flight level: GFTSMC {_f(fn['gftsmc']['steady_error_max'])} m, FTSMC "
             f"{_f(fn['ftsmc']['steady_error_max'])} m, SMC {_f(fn['smc']['steady_error_max'])} m — the 0.01 band "
             "is finer than the estimate the vehicle flies on.",
+            "Robustness at model level: "
+            + ", ".join(f"{law.upper()} {_f(res.metrics['model_disturbed'][law]['robustness_deviation'])} m" for law in LAWS)
+            + " (paper: < 0.02 for GFTSMC/FTSMC). The paper's laws have no integral action, so the unknown weight "
+            "(+20 % airframe and the payload ≈ 5 N, 2.3 m/s² on the nominal mass) leaves an equilibrium error set by "
+            "the reaching law (φs + γ⌈s⌋^(q/p) = d): largest for FTSMC, which has no linear term. At flight level "
+            "(the hover-thrust estimator learns the weight in the hover; GFTSMC also integrates s): "
+            + ", ".join(f"{law.upper()} {_f(res.metrics['flight_disturbed'][law]['robustness_deviation'])} m" for law in LAWS)
+            + ".",
             "Flight-level GFTSMC has the integral of s (integral_gain 2 s⁻², the product default; the paper's law "
             "has none); the model level uses the paper's law (no integral).",
         ]
