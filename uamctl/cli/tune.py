@@ -47,7 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uamctl.control.arm.registry import make_arm_law
+    import dataclasses
+
+    from uamctl.config.schema import load_section
+    from uamctl.control.arm.registry import ARM_LAWS, make_arm_law
     from uamctl.model.arm_plant import ServoArm
     from uamctl.model.vehicle import load_vehicle
     from uamctl.tune.gains_file import load_arm_gains, write_gains_file
@@ -79,10 +82,12 @@ def run(args: argparse.Namespace) -> int:
                      workers=args.workers, seed=args.seed, progress=progress)
     if tty:
         print(file=sys.stderr)
-    law = make_arm_law(args.law, ServoArm.from_vehicle(load_vehicle()), dict(res.tuned_gains))
-    full = {f: getattr(law.gains, f) for f in law.gains.__dataclass_fields__}  # type: ignore[attr-defined]
+    _law_cls, gains_cls = ARM_LAWS[args.law]
+    make_arm_law(args.law, ServoArm.from_vehicle(load_vehicle()), dict(res.tuned_gains))  # the law accepts them
     better = res.tuned_objective <= res.start_objective
-    write_gains_file(out, "arm", args.law, full if better else {f: getattr(type(law.gains)(), f) for f in full}, [
+    chosen = load_section(gains_cls, dict(res.tuned_gains) if better else {}, prefix=f"arm.{args.law}")
+    full = {f.name: getattr(chosen, f.name) for f in dataclasses.fields(chosen)}
+    write_gains_file(out, "arm", args.law, full, [
         f"uamctl tune {args.law} --study {args.study} --objective {args.objective} --generations {args.generations} "
         f"--popsize {args.popsize} --seed {args.seed}",
         f"objective: start (paper/default gains) {res.start_objective:.6g}, tuned {res.tuned_objective:.6g}, "

@@ -154,7 +154,7 @@ def run_arm(law: JointLaw, plant: MujocoArm, reference: Reference, duration_s: f
     law.reset()
     if estimator is not None:
         estimator.reset()
-    t = np.arange(steps) * dt_s
+    t: F64 = np.arange(steps, dtype=float) * float(dt_s)
     qd_, q_, e_, u_, v_, ve_ = (np.zeros((steps, n)) for _ in range(6))
     sat = np.zeros((steps, n), dtype=bool)
     zero = np.zeros(n)
@@ -176,9 +176,15 @@ def run_arm(law: JointLaw, plant: MujocoArm, reference: Reference, duration_s: f
         plant.advance(cmd.torque_nm, zero if disturbance is None else disturbance(tk), dt_s)
         if not (np.all(np.isfinite(plant.q)) and np.all(np.isfinite(plant.v))):
             finite = False
-            t, qd_, q_, e_, u_, v_, sat, ve_ = (a[: k + 1] for a in (t, qd_, q_, e_, u_, v_, sat, ve_))
-            break
+            n_kept = k + 1
+            return ArmTrace(t[:n_kept], qd_[:n_kept], q_[:n_kept], e_[:n_kept], u_[:n_kept], v_[:n_kept],
+                            sat[:n_kept], ve_[:n_kept], finite)
     return ArmTrace(t, qd_, q_, e_, u_, v_, sat, ve_, finite)
+
+
+def per_joint(x: Any) -> F64:
+    """A metric's value as a per-joint array (the metrics return a float for 1-D input)."""
+    return np.atleast_1d(np.asarray(x, dtype=float))
 
 
 def gains_file_laws(gains_path: Path | None, allowed: tuple[str, ...],

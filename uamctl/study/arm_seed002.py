@@ -36,6 +36,7 @@ from uamctl.study.arm_common import (
     MujocoArm,
     gains_file_laws,
     out_and_back,
+    per_joint,
     plot_deviation,
     plot_traces,
     run_arm,
@@ -50,7 +51,7 @@ PAPER_PAYLOADS_KG = (0.5, 1.0, 2.0, 2.5)
 OMEGAS = (0.0, 0.5, 1.0, 2.0)
 MODEL_ERRORS = (-0.4, -0.2, 0.2, 0.4)
 NOMINAL_OMEGA = 1.0
-LAWS = {"ntsmc": {}, "ctc": {}, "pid": {}}
+LAWS: dict[str, dict[str, float]] = {"ntsmc": {}, "ctc": {}, "pid": {}}
 EXTRA = {"ntsmc(ζ=100)": ("ntsmc", {"zeta": 100.0})}  # the ζ an unknown payload needs (measured)
 Q_FINAL = np.array([math.pi / 2, math.pi / 2, -math.pi / 2])
 
@@ -112,8 +113,10 @@ class Seed002Arm:
                     for metric in ("rms", "iae", "itae"):
                         for j in range(3):
                             res.put(cond, label, f"{metric}_joint{j + 1}", math.inf)
+                    res.put(cond, label, "rms_mean", math.inf)
+                    res.put(cond, label, "max_abs_error", math.inf)
                     continue
-                r, a, it = rms(tr.error_rad), iae(tr.t_s, tr.error_rad), itae(tr.t_s, tr.error_rad)
+                r, a, it = (per_joint(x) for x in (rms(tr.error_rad), iae(tr.t_s, tr.error_rad), itae(tr.t_s, tr.error_rad)))
                 for j in range(3):
                     res.put(cond, label, f"rms_joint{j + 1}", r[j])
                     res.put(cond, label, f"iae_joint{j + 1}", a[j])
@@ -124,7 +127,7 @@ class Seed002Arm:
                 res.put(cond, label, "saturation_time_s", saturation_time(tr.t_s, tr.saturated.any(axis=1)))
                 nominal = traces["undisturbed"][label]
                 if cond != "undisturbed" and nominal.finite and nominal.t_s.size == tr.t_s.size:
-                    dev = robustness_deviation(tr.error_rad, nominal.error_rad)
+                    dev = per_joint(robustness_deviation(tr.error_rad, nominal.error_rad))
                     for j in range(3):
                         res.put(cond, label, f"robustness_deviation_joint{j + 1}", dev[j])
 
@@ -132,13 +135,14 @@ class Seed002Arm:
         cols = ("source", "law", "RMS 1", "IAE 1", "ITAE 1", "RMS 2", "IAE 2", "ITAE 2", "RMS 3", "IAE 3", "ITAE 3")
         rows: list[tuple[object, ...]] = []
         for law in ("pid", "ctc", "ntsmc"):
-            p = SEED002_TABLE2[law]
-            rows.append(("paper (x, y, z; m)", law, *[v for j in range(3) for v in (p["rms"][j], p["iae"][j], p["itae"][j])]))
+            pap = SEED002_TABLE2[law]
+            rows.append(("paper (x, y, z; m)", law,
+                         *[v for j in range(3) for v in (pap["rms"][j], pap["iae"][j], pap["itae"][j])]))
         for cond in ("omega_1", "paper_uncertain"):
             for law in ("pid", "ctc", "ntsmc", "ntsmc(ζ=100)"):
-                m = res.metrics[cond][law]
+                ours = res.metrics[cond][law]
                 rows.append((f"ours {cond} (joints; rad)", law,
-                             *[m[f"{k}_joint{j + 1}"] for j in range(3) for k in ("rms", "iae", "itae")]))
+                             *[ours[f"{k}_joint{j + 1}"] for j in range(3) for k in ("rms", "iae", "itae")]))
         res.tables.append(Table(
             "Seed 002 Table 2 beside ours", cols, tuple(rows),
             f"Ours: MuJoCo arm, 5 ms, {duration:g} s pick-and-place, joint errors in rad. omega_1 = disturbance "

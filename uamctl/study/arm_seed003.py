@@ -40,9 +40,11 @@ from uamctl.model.vehicle import load_vehicle
 from uamctl.references.lspb import Lspb
 from uamctl.study.arm_common import (
     DT_S,
+    ArmTrace,
     MujocoArm,
     gains_file_laws,
     lspb_reference,
+    per_joint,
     plot_traces,
     run_arm,
 )
@@ -93,12 +95,12 @@ class Seed003Arm:
             "ctc": ("ctc", {}),
         } | gains_file_laws(ctx.gains_path, ("smc", "ctc"))
         cond = "step_disturbance"
-        traces = {}
+        traces: dict[str, ArmTrace] = {}
         for label, (name, gains) in laws.items():
             tr = run_arm(make_arm_law(name, model, gains), plant, ref, duration, disturbance=step)
             traces[label] = tr
-            a, i2, it = iae(tr.t_s, tr.error_rad), ise(tr.t_s, tr.error_rad), itae(tr.t_s, tr.error_rad)
-            du = iadu(tr.t_s, tr.torque_nm)
+            a, i2, it, du = (per_joint(x) for x in (iae(tr.t_s, tr.error_rad), ise(tr.t_s, tr.error_rad),
+                                                      itae(tr.t_s, tr.error_rad), iadu(tr.t_s, tr.torque_nm)))
             for j in range(3):
                 res.put(cond, label, f"itae_joint{j + 1}", it[j])
                 res.put(cond, label, f"iae_joint{j + 1}", a[j])
@@ -115,7 +117,7 @@ class Seed003Arm:
             "its claim is the ranking (SMC below CTC on every index)."))
 
         paper = {row[0]: row for row in SEED003_TABLE3}
-        rows = []
+        rows: list[tuple[object, ...]] = []
         for j_sim, j_exp in zip(val_sim.joints, val_exp.joints, strict=True):
             p = paper[j_sim.joint]
             rows.append((j_sim.joint, j_sim.tau0_nm, j_sim.v0_v, j_exp.tau0_nm, j_exp.v0_v, j_sim.vm_v,
@@ -150,7 +152,8 @@ class Seed003Arm:
                 tr = run_arm(make_arm_law("smc", model, vgains), plant, ref, duration, disturbance=step,
                              measure=None if e is None else quantise, estimator=e)
                 chat_traces[label] = tr
-                du, ve, r = iadu(tr.t_s, tr.torque_nm), rms(tr.velocity_error_rad_s), rms(tr.error_rad)
+                du, ve, r = (per_joint(x) for x in (iadu(tr.t_s, tr.torque_nm), rms(tr.velocity_error_rad_s),
+                                                    rms(tr.error_rad)))
                 for j in range(3):
                     res.put(chat, label, f"iadu_joint{j + 1}", du[j])
                     res.put(chat, label, f"velocity_error_rms_joint{j + 1}", ve[j])

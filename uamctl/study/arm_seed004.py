@@ -32,7 +32,14 @@ from uamctl.control.arm.registry import make_arm_law
 from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
 from uamctl.model.arm_plant import ServoArm
 from uamctl.model.vehicle import load_vehicle
-from uamctl.study.arm_common import MujocoArm, gains_file_laws, plot_traces, run_arm
+from uamctl.study.arm_common import (
+    ArmTrace,
+    MujocoArm,
+    gains_file_laws,
+    per_joint,
+    plot_traces,
+    run_arm,
+)
 from uamctl.study.base import StudyContext, StudyResult, Table
 from uamctl.study.paper import SEED004_CONVERGENCE_S
 
@@ -77,7 +84,7 @@ class Seed004Arm:
         laws: dict[str, tuple[str, dict]] = {law: (law, {}) for law in LAWS}
         laws |= gains_file_laws(TUNED_GAINS, LAWS, "tuned")
         laws |= gains_file_laws(ctx.gains_path, LAWS)
-        traces = {}
+        traces: dict[str, dict[str, ArmTrace]] = {}
         sigma = math.sqrt(NOISE_VAR_RAD2)
         for cond in ("noise", "noise_kf_position", "noise_free"):
             traces[cond] = {}
@@ -92,7 +99,7 @@ class Seed004Arm:
                 traces[cond][law] = tr
                 ct = np.atleast_1d(convergence_time(tr.t_s, tr.error_rad, BAND_RAD))
                 ct2 = np.atleast_1d(convergence_time(tr.t_s, tr.error_rad, BAND_TIGHT_RAD))
-                r, a, du = rms(tr.error_rad), iae(tr.t_s, tr.error_rad), iadu(tr.t_s, tr.torque_nm)
+                r, a, du = (per_joint(x) for x in (rms(tr.error_rad), iae(tr.t_s, tr.error_rad), iadu(tr.t_s, tr.torque_nm)))
                 for j in range(3):
                     res.put(cond, law, f"convergence_time_s_joint{j + 1}", ct[j])
                     res.put(cond, law, f"rms_joint{j + 1}", r[j])
@@ -102,12 +109,13 @@ class Seed004Arm:
                 res.put(cond, law, "convergence_time_s_band_0.01", float(np.max(ct2)))
                 half = tr.t_s >= tr.t_s[-1] / 2
                 res.put(cond, law, "steady_rms_second_half", float(np.sqrt(np.mean(tr.error_rad[half] ** 2))))
-        rows = []
+        rows: list[tuple[object, ...]] = []
         for law, (law_name, _g) in laws.items():
-            n, k, f = (res.metrics[c][law] for c in ("noise", "noise_kf_position", "noise_free"))
-            rows.append((law, SEED004_CONVERGENCE_S[law_name] if law in (law_name, f"{law_name} (tuned)") else "—", n[CT], k[CT], k["convergence_time_s_band_0.01"], f[CT],
-                         n["steady_rms_second_half"], k["steady_rms_second_half"],
-                         float(sum(k[f"iadu_joint{j}"] for j in (1, 2, 3)))))
+            nz, kf, fr = (res.metrics[c][law] for c in ("noise", "noise_kf_position", "noise_free"))
+            paper = SEED004_CONVERGENCE_S[law_name] if law in (law_name, f"{law_name} (tuned)") else "—"
+            rows.append((law, paper, nz[CT], kf[CT], kf["convergence_time_s_band_0.01"], fr[CT],
+                         nz["steady_rms_second_half"], kf["steady_rms_second_half"],
+                         float(sum(kf[f"iadu_joint{j}"] for j in (1, 2, 3)))))
         res.tables.append(Table(
             "Time to converge: the paper's beside ours",
             ("law", "paper (s)", "ours: raw noisy q (s)", "ours: KF q (s)", f"ours: KF q, band {BAND_TIGHT_RAD} (s)",
