@@ -70,6 +70,7 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s
     r1 = stack.handle_command(VehicleCommand(176, 1, 6, 0), sim.time_s)
     r2 = stack.handle_command(VehicleCommand(400, 1, 0), sim.time_s)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     t_end = sim.time_s + duration_s
     k = 0
     while sim.time_s < t_end - 1e-9:
@@ -83,24 +84,26 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s
         if with_mavlink:
             sim.endpoints[0].server.data_to_send()
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     truth = sim.truth
     est = sim.telemetry.estimate
     # z in the estimator's frame (origin where the vehicle booted), the frame of the setpoint.
     summary = {"mode_ack": int(r1.result), "arm_ack": int(r2.result), "nav_state": int(stack.status().nav_state),
                "armed": stack.status().armed, "z_m": float(est.position_ned_m[2]),
-               "joint_rad": [round(float(q), 3) for q in truth.joint_position_rad]}
+               "joint_rad": [round(float(q), 3) for q in truth.joint_position_rad], "cpu_s": cpu}
     rt.close()
     return wall, summary
 
 
-def bare_mj_step(n_steps: int) -> float:
+def bare_mj_step(n_steps: int, cpu: bool = False) -> float:
     vehicle = load_vehicle(None)
     plant = Plant(vehicle, timestep_s=0.001)
     plant.set_motor_commands(np.full(4, hover_command(vehicle)), armed=True)
     m, d = plant.model, plant.data
-    t0 = time.perf_counter()
+    clock = time.process_time if cpu else time.perf_counter
+    t0 = clock()
     mujoco.mj_step(m, d, nstep=n_steps)
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
 def plant_only(n_steps: int, batch: int = 4) -> float:
@@ -117,12 +120,15 @@ def main() -> int:
     n = int(SIM_S / 0.001)
     base = bare_mj_step(n)
     emit("bare_mj_step", "real_time_factor", SIM_S / base, "x")
+    emit("bare_mj_step", "real_time_factor_cpu", SIM_S / bare_mj_step(n, cpu=True), "x")
     plant = plant_only(n)
     emit("plant_only", "real_time_factor", SIM_S / plant, "x")
     emit("plant_only", "slowdown_vs_bare_mj_step", plant / base, "x")
     for case, mav in (("sitl_headless", False), ("sitl_with_mavlink", True)):
         wall, summary = fly_hover(SIM_S, mav)
         emit(case, "real_time_factor", SIM_S / wall, "x")
+        # CPU time of this process: what the numbers are on an unloaded core (the host is shared).
+        emit(case, "real_time_factor_cpu", SIM_S / summary["cpu_s"], "x")
         emit(case, "slowdown_vs_bare_mj_step", wall / base, "x")
         emit(case, "hover_z_error", abs(summary["z_m"] - HOVER_Z_M), "m")
         print(json.dumps({"case": case, "metric": "final_state", "value": summary, "unit": ""}), file=sys.stderr)
