@@ -84,13 +84,13 @@ class ULogFlightSink:
         self.recorder = ULogRecorder(self.path, enc, recorder).start()
         self._last_state: str | None = None
 
-    def _state_index(self, state: str) -> int:
+    def _state_index(self, state: str, t_us: int) -> int:
         if state not in self.app_states:
             if len(self.app_states) >= 254:
                 return 254
             self.app_states.append(state)
             # a state the header did not list: say so in the log itself
-            self.recorder.event(0, f"app state {len(self.app_states) - 1} = {state}", "NOTICE")
+            self.recorder.event(t_us, f"app state {len(self.app_states) - 1} = {state}", "NOTICE")
         return self.app_states.index(state)
 
     def record(self, kind: str, now_s: float, payload: object) -> None:
@@ -103,7 +103,7 @@ class ULogFlightSink:
         p = payload
         state = str(getattr(p, "state", ""))
         if state != self._last_state:
-            self.recorder.record("uam_mode", t, [NAV_STATE_UNKNOWN, ARMING_UNKNOWN, self._state_index(state), state.startswith("failsafe")])
+            self.recorder.record("uam_mode", t, [NAV_STATE_UNKNOWN, ARMING_UNKNOWN, self._state_index(state, t), state.startswith("failsafe")])
             self._last_state = state
         q = tuple(getattr(p, "q_wxyz", (math.nan,) * 4))
         w = tuple(getattr(p, "angular_velocity_frd_rad_s", NAN3))
