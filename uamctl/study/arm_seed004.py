@@ -173,8 +173,14 @@ class Seed004Arm:
                          "the global surface, super-twisting and barrier gain; its defaults share ABSTGSMC's λ, k and "
                          "adaptation rate. The paper's GA-tuned gains are for a Stewart platform and are not used.")
         if ctx.make_figures:
-            res.figures.append(plot_traces(ctx.out_dir / f"{self.name}_noise.png",
-                                           "seed 004 on our arm: measurement noise var 0.0005, 5 ms", traces["noise"]))
+            groups = {"default": [k for k in laws if k in LAWS], "tuned": [k for k in laws if k.endswith("(tuned)")],
+                      "file": [k for k in laws if k.endswith("(gains file)")]}
+            for group, names in groups.items():
+                if names:
+                    res.figures.append(plot_traces(
+                        ctx.out_dir / f"{self.name}_noise_{group}.png",
+                        f"seed 004 on our arm: measurement noise var 0.0005, 5 ms ({group} gains)",
+                        {k: traces["noise"][k] for k in names}))
         res.notes.append(f"Plant: SITL MuJoCo arm (body fixed, contacts off, 1 ms physics, 5 ms control); "
                          f"{time.perf_counter() - t_start:.1f} s.")
         return res
