@@ -175,6 +175,12 @@ class Seed002Arm:
              ("model uncertainty", "−40 … +40 %", "MuJoCo arm mass/inertia × 0.6 … 1.4"),
              ("plant", "7-DOF mobile manipulator, task space", "3-DOF XL430 arm (SITL MuJoCo), joint space"))))
 
+        res.notes.append("What is comparable with the paper's Table 2: the laws and their published gains, the kinds and "
+                         "relative sizes of the uncertainty (disturbance, payload against rating, ±40 % structure), the "
+                         "ranking and the ratios between laws. What is not: magnitudes — the paper's errors are task-space "
+                         "metres of a 7-DOF mobile manipulator with 5 kg links over a run of the order of 900 s; ours are "
+                         "joint radians of a 3-DOF arm with ≈ 0.09 kg links on a fixed base over 10 s (IAE and ITAE grow "
+                         "with the duration, ITAE with its square).")
         ranks = {c: sorted(("ntsmc", "ctc", "pid"), key=lambda k: res.metrics[c][k]["rms_mean"])
                  for c in conditions if c != "undisturbed"}
         paper_order = ["ntsmc", "ctc", "pid"]
