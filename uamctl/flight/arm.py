@@ -43,6 +43,7 @@ class ArmStats:
     deadline_misses: int = 0
     gripper_commands: int = 0
     gripper_errors: int = 0
+    watchdog_rearms: int = 0
 
 
 class ArmRunner:
@@ -95,7 +96,12 @@ class ArmRunner:
                 self.stats.gripper_commands += 1
             except ServoBusError as exc:
                 self.stats.gripper_errors += 1
-                self.say(f"arm: gripper command failed ({exc}); retrying next cycle")
+                if self.stats.gripper_errors in (1, 10, 100):
+                    self.say(f"arm: gripper command failed ({exc}); retrying next cycle")
+                # A tripped Bus Watchdog (the servos saw a gap in our packets) makes every goal a
+                # "data range error" until it is cleared: clear and re-arm it, as ArmBus does
+                # after gaps it sees itself.
+                await self._rearm_watchdog()
         if state.missing_ids:
             self._consecutive_timeouts += 1
             self.stats.timeouts += 1
@@ -112,6 +118,17 @@ class ArmRunner:
             self._set_fault(f"servo temperature {max(hot):.0f} °C above {self.config.max_temperature_c:.0f} °C")
             if self.config.fault_action == "torque_off":
                 await self.bus.torque_off()
+
+    async def _rearm_watchdog(self) -> None:
+        from uamctl.dynamixel import control_table as ct
+
+        ticks = round(self.bus.config.watchdog_s / ct.BUS_WATCHDOG_S_PER_TICK)
+        if ticks <= 0:
+            return
+        ids = self.bus.geometry.all_ids
+        await self.bus.client.sync_write_item("Bus Watchdog", {i: 0 for i in ids})
+        await self.bus.client.sync_write_item("Bus Watchdog", {i: ticks for i in ids})
+        self.stats.watchdog_rearms += 1
 
     async def run(self) -> None:
         loop = asyncio.get_running_loop()

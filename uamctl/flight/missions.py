@@ -49,10 +49,13 @@ class Segment:
 class SegmentMission:
     """A chain of rest-to-rest minimum-jerk segments (a hover is a zero-length segment)."""
 
-    def __init__(self, name: str, segments: list[Segment]) -> None:
+    def __init__(self, name: str, segments: list[Segment], *, absolute_xy: bool = False) -> None:
+        """``absolute_xy``: north/east are in the estimator's frame (home at boot) rather than
+        relative to the take-off point — for missions that go to objects at known positions."""
         if not segments:
             raise ValueError("a mission needs at least one segment")
         self.name = name
+        self.absolute_xy = absolute_xy
         self.segments = segments
         self._starts: list[float] = []
         t = 0.0
@@ -68,6 +71,8 @@ class SegmentMission:
         return self.segments[0], 0.0
 
     def reference(self, t_s: float, origin_ned_m: Vec3) -> PositionReference:
+        if self.absolute_xy:
+            origin_ned_m = (0.0, 0.0, origin_ned_m[2])
         seg, tau = self._find(t_s)
         T = seg.duration_s
         if T <= 0:
@@ -140,7 +145,8 @@ def pick_and_place_at(altitude_m: float, pick_body_ned_m: Vec3, place_body_ned_m
                       transit_s: float = 6.0, descend_s: float = 5.0) -> SegmentMission:
     """Fly over the object, lower the arm, descend until the gripper surrounds it (the body at
     ``pick_body_ned_m``), grasp, lift, carry, lower at ``place_body_ned_m``, release, return.
-    Positions relative to the take-off point."""
+    North/east in the estimator's frame (the object's known position), down relative to the
+    take-off point; the mission starts and ends over the take-off point's home (0, 0)."""
     cruise = -altitude_m
     home = (0.0, 0.0, cruise)
     over_obj = (pick_body_ned_m[0], pick_body_ned_m[1], cruise)
@@ -163,7 +169,7 @@ def pick_and_place_at(altitude_m: float, pick_body_ned_m: Vec3, place_body_ned_m
         Segment(over_place, home, transit_s, stow),
         Segment(home, home, 2.0, stow),
     ]
-    return SegmentMission("pick-and-place", segs)
+    return SegmentMission("pick-and-place", segs, absolute_xy=True)
 
 
 def waypoint_file(path: str | Path, hold_s: float = 2.0) -> SegmentMission:
