@@ -91,6 +91,14 @@ def test_cli_tune_writes_a_file_the_law_accepts(tmp_path, capsys):
     make_arm_law("ntsmc", ARM, tomllib.loads(out.read_text())["arm"]["ntsmc"])
 
 
+def test_cli_tune_step_objective(tmp_path, capsys):
+    out = tmp_path / "pid_step.toml"
+    assert main(["tune", "pid", "--objective", "step", "--generations", "1", "--popsize", "2", "--workers", "1",
+                 "--out", str(out)]) == 0
+    assert "a 0.3 rad joint step" in capsys.readouterr().out
+    assert load_arm_gains(out, "pid").integral_limit == 1.0
+
+
 def test_cli_tune_bad_inputs(tmp_path, capsys):
     assert main(["tune", "lqr"]) == 2
     assert "unknown arm law" in capsys.readouterr().err
@@ -100,3 +108,7 @@ def test_cli_tune_bad_inputs(tmp_path, capsys):
     assert "no arm tuning scenario" in capsys.readouterr().err
     assert main(["tune", "pid", "--out", str(tmp_path)]) == 2
     assert "is a directory" in capsys.readouterr().err
+    assert main(["tune", "pid", "--generations", "0"]) == 2
+    assert "generations >= 1" in capsys.readouterr().err
+    assert main(["tune", "pid", "--workers", "0"]) == 2
+    assert "workers must be >= 1" in capsys.readouterr().err

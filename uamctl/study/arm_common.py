@@ -148,7 +148,7 @@ def run_arm(law: JointLaw, plant: MujocoArm, reference: Reference, duration_s: f
             filtered_position: bool = False) -> ArmTrace:
     """``filtered_position``: the law sees the estimator's position as well as its velocity."""
     n = plant.n_joints
-    steps = int(round(duration_s / dt_s))
+    steps = max(2, int(round(duration_s / dt_s)))  # the metrics need two samples, whatever --scale says
     r0 = reference(0.0)[0]
     plant.reset(r0 if q0_rad is None else np.asarray(q0_rad, dtype=float))
     law.reset()
