@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from uamctl.config.schema import ConfigError
 
-# (module, one-line summary). Order = order in --help.
+# Subcommand modules, in --help order.
 COMMANDS: tuple[str, ...] = (
     "uamctl.cli.fly",
     "uamctl.cli.demo",
@@ -56,3 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("uamctl: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # Output piped into `head` and the reader went away: not an error of ours.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0

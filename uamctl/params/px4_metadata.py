@@ -370,9 +370,9 @@ def coerce(meta: ParamMeta, value: float | int) -> float | int:
 def check_value(meta: ParamMeta, value: float | int) -> str | None:
     """Why a careful ground station would refuse ``value`` (range, enum, bitmask), or None."""
     if meta.min is not None and value < meta.min - 1e-6 * max(1.0, abs(meta.min)):
-        return f"{meta.name}: {value} is below the minimum {meta.min} {meta.unit}".rstrip()
+        return f"{meta.name}: {value:.7g} is below the minimum {meta.min:.7g} {meta.unit}".rstrip()
     if meta.max is not None and value > meta.max + 1e-6 * max(1.0, abs(meta.max)):
-        return f"{meta.name}: {value} is above the maximum {meta.max} {meta.unit}".rstrip()
+        return f"{meta.name}: {value:.7g} is above the maximum {meta.max:.7g} {meta.unit}".rstrip()
     if meta.values and meta.type is ParamType.INT32:
         if meta.bitmask:
             allowed = 0
