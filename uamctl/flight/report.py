@@ -123,6 +123,7 @@ def metrics_table(result: FlightResult) -> str:
         conv = m.convergence_s[k]
         lines.append(f"{a:<8}{m.rms_m[k]:>10.4f}{m.max_m[k]:>10.4f}{(f'{conv:.2f}' if math.isfinite(conv) else 'never'):>15}")
     lines.append(f"3-D RMS after {m.settle_s:.1f} s: {m.rms_norm_m:.4f} m over {m.samples} samples (band {m.band_m} m)")
+    lines.append("(errors of PX4's estimated position against the reference: what the companion can see)")
     lines.append(f"loop {t.rate_hz:.0f} Hz: {t.ticks} ticks, {t.deadline_misses} deadline misses, "
                  f"jitter p50 {t.jitter_p50_s * 1e6:.0f} µs p99 {t.jitter_p99_s * 1e6:.0f} µs, "
                  f"compute p50 {t.compute_p50_s * 1e6:.0f} µs p99 {t.compute_p99_s * 1e6:.0f} µs")
