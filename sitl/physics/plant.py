@@ -453,12 +453,20 @@ class Plant:
 
     def _set_const(self) -> None:
         """Recompute the model's derived constants; mj_setConst works at qpos0 and leaves the
-        data there, so the state is saved and restored around it."""
-        d = self.data
+        data there, so the state is saved and restored around it.
+
+        mj_setConst also recomputes every weld's relative pose from the bodies at qpos0; the
+        grasp weld's pose is the one measured when the jaws closed (``_weld``), so ``eq_data`` is
+        restored too (without it a mass change mid-flight yanks the payload to the qpos0 offset
+        and throws it away).
+        """
+        m, d = self.model, self.data
         saved = (d.qpos.copy(), d.qvel.copy(), d.act.copy(), float(d.time), d.qacc_warmstart.copy())
-        mujoco.mj_setConst(self.model, d)
+        eq_data = m.eq_data.copy()
+        mujoco.mj_setConst(m, d)
         d.qpos[:], d.qvel[:], d.act[:], d.time, d.qacc_warmstart[:] = saved
-        mujoco.mj_forward(self.model, d)
+        m.eq_data[:] = eq_data
+        mujoco.mj_forward(m, d)
 
     def attach_payload(self) -> None:
         """Put the payload between the fingers, close them on it and weld it (a grasp done)."""

@@ -586,3 +586,33 @@ def test_rotor_spin_up_reaction_torque(vehicle):
     expected_frd_z = r.rotor_inertia_kg_m2 * 2 * w_cmd / r.time_constant_s
     assert -tau_flu[2] == pytest.approx(expected_frd_z, rel=1e-9)
     assert expected_frd_z > 0.05  # N·m: comparable to the rotors' drag torque, not negligible
+
+
+def test_point_mass_change_keeps_the_grasp(vehicle):
+    """A point mass set while the payload is grasped (mj_setConst recomputes weld poses at qpos0)
+    keeps the payload where the jaws hold it and the vehicle where it stands."""
+
+    def payload_in_wrist(p: Plant) -> np.ndarray:
+        d, w = p.data, p._b_wrist  # noqa: SLF001 - the weld's two bodies
+        return d.xmat[w].reshape(3, 3).T @ (d.xpos[p._b_payload] - d.xpos[w])  # noqa: SLF001
+
+    def grasped(change: bool) -> tuple[Plant, np.ndarray]:
+        p = Plant(vehicle)
+        p.attach_payload()
+        p.advance(100)
+        held = payload_in_wrist(p)
+        if change:
+            p.set_point_mass(0, 0.13, (-0.18, -0.18, 0.0))
+        p.advance(50)
+        return p, held
+
+    p, held = grasped(True)
+    ref, _ = grasped(False)
+    assert p.payload_attached
+    np.testing.assert_allclose(payload_in_wrist(p), held, atol=1e-3)
+    # before the fix: payload thrown ~15 m, vehicle slid 0.7 m on its gear
+    t, tr = p.truth(), ref.truth()
+    np.testing.assert_allclose(t.payload_position_ned_m, tr.payload_position_ned_m, atol=2e-3)
+    np.testing.assert_allclose(t.position_ned_m, tr.position_ned_m, atol=2e-3)
+    assert np.linalg.norm(t.velocity_ned_m_s) < 0.01
+    assert p.total_mass_kg() == pytest.approx(ref.total_mass_kg() + 0.13, abs=1e-9)
