@@ -143,20 +143,23 @@ class LawController:
         from uamctl.control.thrust import acceleration_to_thrust, attitude_reference_from_setpoint
         from uamctl.control.types import AttitudeState, TranslationalState
 
-        p, v, q, w = state.position_ned_m, state.velocity_ned_m_s, state.q_wxyz, state.angular_velocity_frd_rad_s
+        # plain floats once: the laws are scalar code, numpy scalars would slow every operation
+        p = tuple(state.position_ned_m.tolist())
+        v = tuple(state.velocity_ned_m_s.tolist())
+        q = tuple(state.q_wxyz.tolist())
+        w = tuple(state.angular_velocity_frd_rad_s.tolist())
         if self.in_air and state.imu_valid:
-            self.hte.update(dt_s, -float(state.acceleration_ned_m_s2[2]), self._last_thrust_up,
-                            (float(v[0]), float(v[1]), float(v[2])))
-        ts = TranslationalState((float(p[0]), float(p[1]), float(p[2])), (float(v[0]), float(v[1]), float(v[2])))
+            self.hte.update(dt_s, -float(state.acceleration_ned_m_s2[2]), self._last_thrust_up, v)
+        ts = TranslationalState(p, v)
         acc = self.position_law.update(ts, ref, dt_s)
         tsp = acceleration_to_thrust(acc.acceleration_ned_m_s2, ref.yaw_rad, self.hte.hover_thrust_norm,
                                      self.curve, self.conversion)
         att_ref = attitude_reference_from_setpoint(tsp, ref.yaw_rate_rad_s)
-        ast = AttitudeState((float(q[0]), float(q[1]), float(q[2]), float(q[3])), (float(w[0]), float(w[1]), float(w[2])))
+        ast = AttitudeState(q, w)
         aa = self.attitude_law.update(ast, att_ref, dt_s)
         rc = self.rates.update(ast, aa, dt_s)
         # vertical component of the thrust actually commanded (for the hover-thrust EKF)
-        r22 = 1.0 - 2.0 * (float(q[1]) ** 2 + float(q[2]) ** 2)
+        r22 = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
         self._last_thrust_up = tsp.thrust_norm * r22
         sat = any(acc.saturated) or tsp.tilt_saturated or tsp.thrust_saturated or any(rc.saturated)
         self.stats.updates += 1

@@ -29,21 +29,22 @@ class SafetyConfig:
 
 
 def tilt_rad(q_wxyz: np.ndarray) -> float:
-    w, x, y, z = q_wxyz
+    w, x, y, z = q_wxyz.tolist()
     cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # R[2,2]: body z against NED z
     return math.acos(max(-1.0, min(1.0, cos_tilt)))
 
 
 def check(cfg: SafetyConfig, state: FusedState, origin_ned_m: tuple[float, float, float]) -> str:
-    rel = state.position_ned_m - np.asarray(origin_ned_m)
-    if abs(rel[0]) > cfg.fence_half_size_m[0] or abs(rel[1]) > cfg.fence_half_size_m[1]:
-        return f"geofence: {rel[0]:+.2f} m N, {rel[1]:+.2f} m E outside ±{cfg.fence_half_size_m[0]}/±{cfg.fence_half_size_m[1]} m"
-    if -rel[2] > cfg.max_altitude_m:
-        return f"geofence: altitude {-rel[2]:.2f} m above the maximum {cfg.max_altitude_m} m"
+    pn, pe, pd = state.position_ned_m.tolist()
+    rn, re_, rd = pn - origin_ned_m[0], pe - origin_ned_m[1], pd - origin_ned_m[2]
+    if abs(rn) > cfg.fence_half_size_m[0] or abs(re_) > cfg.fence_half_size_m[1]:
+        return f"geofence: {rn:+.2f} m N, {re_:+.2f} m E outside ±{cfg.fence_half_size_m[0]}/±{cfg.fence_half_size_m[1]} m"
+    if -rd > cfg.max_altitude_m:
+        return f"geofence: altitude {-rd:.2f} m above the maximum {cfg.max_altitude_m} m"
     tilt = math.degrees(tilt_rad(state.q_wxyz))
     if tilt > cfg.max_tilt_deg:
         return f"tilt {tilt:.1f}° above the limit {cfg.max_tilt_deg}°"
-    rate = float(np.max(np.abs(state.angular_velocity_frd_rad_s)))
+    rate = max(abs(x) for x in state.angular_velocity_frd_rad_s.tolist())
     if rate > cfg.max_rate_rad_s:
         return f"body rate {rate:.2f} rad/s above the limit {cfg.max_rate_rad_s} rad/s"
     return ""
