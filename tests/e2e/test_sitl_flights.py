@@ -217,6 +217,8 @@ def test_pick_and_place_payload_really_carried_lockstep():
     core = FlightCore(cfg, pick_and_place_mission(cfg, transit_s=4.0, descend_s=3.5), make_controller(cfg), 0.0,
                       stow_joints_rad=tuple(lk.home_rad for lk in v.arm.links), payload_mass_kg=v.payload.mass_kg)
     arm = make_arm(core)
+    core.arm, core.vehicle = arm, v
+    arm.set_vehicle(v)   # arm CoM → the attitude law's gravity-torque feed-forward
     truth = []
 
     def hook(t, core, sim):
@@ -253,6 +255,8 @@ def test_servo_overload_torque_off_flight_continues_and_lands_lockstep():
     core = FlightCore(cfg, missions.hover(1.5, 3.0), make_controller(cfg), 0.0,
                       stow_joints_rad=tuple(lk.home_rad for lk in v.arm.links))
     arm = make_arm(core)
+    core.arm, core.vehicle = arm, v
+    arm.set_vehicle(v)
     stalled = []
 
     def hook(t, core, sim):

@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
             return await fly(config, mission, controller, say=say, sink=sink, arm_bus=arm_bus,
                              stow_joints_rad=tuple(lk.home_rad for lk in vehicle.arm.links),
                              payload_mass_kg=vehicle.payload.mass_kg if mission.name == "pick-and-place" else 0.0,
-                             grip_tick=grip_tick_for(vehicle, 2 * vehicle.payload.radius_m, config.arm.grip_squeeze_m))
+                             grip_tick=grip_tick_for(vehicle, 2 * vehicle.payload.radius_m, config.arm.grip_squeeze_m),
+                             vehicle=vehicle)
         finally:
             if transport is not None:
                 transport.close()

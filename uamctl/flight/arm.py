@@ -63,6 +63,28 @@ class ArmRunner:
         self._gripper_closed: bool | None = None
         self._consecutive_timeouts = 0
         self._stop = asyncio.Event()
+        # arm CoM for the flight laws' feed-forward: (arm CoM in body FRD, arm mass), at arm rate
+        self.com: tuple[tuple[float, float, float], float] | None = None
+        self._geom = None
+        self._carrying_kg = 0.0
+
+    def set_vehicle(self, vehicle: object, carried_kg: float = 0.0) -> None:
+        """Enable the CoM feed-forward (``com``) from the joint angles read each cycle."""
+        from uamctl.model.kinematics import ArmGeometry
+
+        self._geom = ArmGeometry.from_vehicle(vehicle).with_payload(carried_kg)  # type: ignore[arg-type]
+        self._carrying_kg = carried_kg
+
+    def _update_com(self, state: ArmState) -> None:
+        if self._geom is None or not state.complete:
+            return
+        from uamctl.model.kinematics import arm_com_frd_m
+
+        q = state.joint_pos_rad
+        if not all(math.isfinite(x) for x in q):
+            return
+        r = arm_com_frd_m(self._geom, q)
+        self.com = ((float(r[0]), float(r[1]), float(r[2])), float(self._geom.mass_kg))
 
     def stop(self) -> None:
         self._stop.set()
@@ -84,6 +106,7 @@ class ArmRunner:
         state = await self.bus.cycle(goals)
         self.state = state
         self.stats.cycles += 1
+        self._update_com(state)
         if self.fault is None and tgt.gripper_closed is not None and tgt.gripper_closed != self._gripper_closed:
             try:
                 if tgt.gripper_closed and self.grip_tick is not None:

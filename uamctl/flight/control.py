@@ -119,6 +119,7 @@ class LawController:
         self.hte = HoverThrustEstimator(HoverThrustEstimatorParams(hover_thrust_initial=hover))
         self.rates = RateCommandConverter()
         self.in_air = False
+        self.arm_com: tuple[tuple[float, float, float], float] | None = None
         self.stats = ControlStats()
         self._last_thrust_up = 0.0
 
@@ -130,6 +131,10 @@ class LawController:
     def set_in_air(self, in_air: bool) -> None:
         self.in_air = in_air
 
+    def set_arm_com(self, com_frd_m: tuple[float, float, float] | None, arm_mass_kg: float) -> None:
+        """Arm CoM (body FRD, relative to the body origin) for the gravity-torque feed-forward."""
+        self.arm_com = None if com_frd_m is None else (com_frd_m, arm_mass_kg)
+
     def set_carried_mass(self, extra_kg: float) -> None:
         """A known mass grasped (or released): rescale the hover-thrust estimate at once."""
         new = self.base_mass_kg + extra_kg
@@ -138,6 +143,21 @@ class LawController:
 
     def idle(self, state: FusedState) -> Setpoint:
         return Setpoint("rates", (0.0, 0.0, 0.0), 0.0)
+
+    def _arm_gravity_torque(self, q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+        """``r_com × (Rᵀ·m_arm·g·e_z)`` (uamctl.control.types): the torque the arm's weight puts
+        on the body about its origin; the attitude law cancels it as a known disturbance. The
+        reaction torque of the arm's own acceleration is not included (it needs joint
+        accelerations the 50 Hz servo reads cannot give cleanly); the laws' integral terms
+        take that part."""
+        if self.arm_com is None:
+            return (0.0, 0.0, 0.0)
+        (rx, ry, rz), m = self.arm_com
+        w, x, y, z = q
+        mg = m * 9.80665
+        # Rᵀ·(0, 0, mg): the third row of R, times mg
+        gx, gy, gz = 2 * (x * z - w * y) * mg, 2 * (y * z + w * x) * mg, (1 - 2 * (x * x + y * y)) * mg
+        return (ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx)
 
     def update(self, state: FusedState, ref: PositionReference, dt_s: float) -> Setpoint:
         from uamctl.control.thrust import acceleration_to_thrust, attitude_reference_from_setpoint
@@ -155,7 +175,7 @@ class LawController:
         tsp = acceleration_to_thrust(acc.acceleration_ned_m_s2, ref.yaw_rad, self.hte.hover_thrust_norm,
                                      self.curve, self.conversion)
         att_ref = attitude_reference_from_setpoint(tsp, ref.yaw_rate_rad_s)
-        ast = AttitudeState(q, w)
+        ast = AttitudeState(q, w, self._arm_gravity_torque(q))
         aa = self.attitude_law.update(ast, att_ref, dt_s)
         rc = self.rates.update(ast, aa, dt_s)
         # vertical component of the thrust actually commanded (for the hover-thrust EKF)

@@ -141,6 +141,7 @@ class FlightCore:
         self.payload_mass_kg = payload_mass_kg
         self._carrying = False
         self.arm: object | None = None   # the ArmRunner when an arm is driven (its fault, state)
+        self.vehicle: object | None = None  # for the arm's CoM feed-forward (set with the arm)
         self._now_s = now_s
 
     # ---- sans-IO surface (link) -------------------------------------------------------------
@@ -232,6 +233,9 @@ class FlightCore:
             set_mass = getattr(self.controller, "set_carried_mass", None)
             if set_mass is not None:
                 set_mass(self.payload_mass_kg if carrying else 0.0)
+            set_vehicle = getattr(self.arm, "set_vehicle", None)
+            if set_vehicle is not None and self.vehicle is not None:
+                set_vehicle(self.vehicle, self.payload_mass_kg if carrying else 0.0)
             self.say(f"flight: payload {'grasped' if carrying else 'released'} ({self.payload_mass_kg:.3f} kg)")
 
     def tick(self, now_s: float) -> None:
@@ -244,6 +248,10 @@ class FlightCore:
         self.cycles += 1
         est = self.fusion.state(now_s)
         st = self.manager.state
+        set_arm_com = getattr(self.controller, "set_arm_com", None)
+        arm_com = getattr(self.arm, "com", None)
+        if set_arm_com is not None and arm_com is not None:
+            set_arm_com(*arm_com)
         set_in_air = getattr(self.controller, "set_in_air", None)
         if set_in_air is not None:
             set_in_air(self.landed_state == MAV_LANDED_STATE_IN_AIR)

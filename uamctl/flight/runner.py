@@ -85,7 +85,7 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
               handle_signals: bool = True, settle_s: float = 3.0,
               on_core: Callable[[FlightCore], None] | None = None, arm_bus: object | None = None,
               stow_joints_rad: tuple[float, ...] | None = None, payload_mass_kg: float = 0.0,
-              grip_tick: int | None = None) -> FlightResult:
+              grip_tick: int | None = None, vehicle: object | None = None) -> FlightResult:
     """Fly ``mission``; ``arm_bus`` (a set-up ``uamctl.dynamixel.arm_bus.ArmBus``) runs the arm."""
     loop = asyncio.get_running_loop()
     t_start = loop.time()
@@ -113,6 +113,9 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
 
         arm_runner = ArmRunner(arm_bus, config.arm, core.arm_target, say, grip_tick=grip_tick)  # type: ignore[arg-type]
         core.arm = arm_runner
+        if vehicle is not None:
+            core.vehicle = vehicle
+            arm_runner.set_vehicle(vehicle)
         arm_task = asyncio.create_task(arm_runner.run())
     installed = []
     if handle_signals:
