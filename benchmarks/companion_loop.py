@@ -237,6 +237,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=0.5, help="length of the real-time loop flight (goal: 5)")
     ap.add_argument("--rt-priority", type=int, default=20, help="also fly with the control thread at this SCHED_FIFO priority (0 = skip)")
+    ap.add_argument("--rt-only", action="store_true", help="fly only the SCHED_FIFO variant")
     args = ap.parse_args()
     laws = compute_case("laws", 20.0)
     base = compute_case("px4_position", 20.0)
@@ -245,7 +246,8 @@ def main() -> int:
     emit("companion_cycle_px4_position_baseline", "compute_p50", np.percentile(base, 50) * 1e6, "us")
     emit("companion_cycle_px4_position_baseline", "compute_p99", np.percentile(base, 99) * 1e6, "us")
     emit("companion_cycle_gftsmc_iohtc", "ratio_p50_vs_px4_position", np.percentile(laws, 50) / np.percentile(base, 50), "x")
-    loop_case(args.minutes)
+    if not args.rt_only:
+        loop_case(args.minutes)
     if args.rt_priority > 0:
         loop_case(args.minutes, args.rt_priority)
     ours = uamctl_send_case(20000)
