@@ -11,7 +11,9 @@ tracking errors are scored on the physics truth.
 
 Simplifications, stated: the setpoint goes to the stack in-process at the companion's rate
 (250 Hz), so there is no MAVLink transport latency or loss (the e2e tests fly the same laws over
-UDP); the arm is held by its servo firmware at the home pose (the servo bus of the SITL); PX4 runs
+UDP); the arm is held by its servo firmware at the home pose (the servo bus of the SITL), and its
+CoM from the servo angles feeds the attitude law's gravity-torque feed-forward as the product's
+arm runner does (``ArmComFeed``); PX4 runs
 the repository's parameter file for this vehicle (``firmware_params/uam_s500_xl430.params``).
 
 A flight (:func:`prepare_hover`): boot on the ground at the origin, stream zero-thrust rate
@@ -73,6 +75,33 @@ class FlightRun:
     motor_saturated: np.ndarray     # (N,) PX4 allocator: a motor at 0 or 1 (thrust or torque not achieved)
     wall_time_s: float
     airborne: bool                  # never touched the ground in the experiment phase
+
+
+class ArmComFeed:
+    """The product's arm feed-forward (``uamctl.flight.arm.ArmRunner.com`` → ``LawController.set_arm_com``):
+    the arm's CoM from the joint angles the servos report, for the attitude law's gravity torque."""
+
+    def __init__(self, vehicle) -> None:  # type: ignore[no-untyped-def]
+        from uamctl.model.kinematics import ArmGeometry
+
+        self.geom = ArmGeometry.from_vehicle(vehicle)
+
+    def com(self, joint_rad: np.ndarray) -> tuple[tuple[float, float, float], float]:
+        from uamctl.model.kinematics import arm_com_frd_m
+
+        r = arm_com_frd_m(self.geom, joint_rad)
+        return (float(r[0]), float(r[1]), float(r[2])), float(self.geom.mass_kg)
+
+    @staticmethod
+    def gravity_torque_frd_nm(com: tuple[tuple[float, float, float], float],
+                              q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+        """``r_com × (Rᵀ·m·g·e_z)``, the arm weight's torque about the body origin (the same
+        expression as ``LawController``'s feed-forward)."""
+        (rx, ry, rz), m = com
+        w, x, y, z = q
+        mg = m * 9.80665
+        gx, gy, gz = 2 * (x * z - w * y) * mg, 2 * (y * z + w * x) * mg, (1 - 2 * (x * x + y * y)) * mg
+        return (ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx)
 
 
 def _euler_of_q(q: np.ndarray) -> tuple[float, float, float]:
@@ -188,6 +217,7 @@ def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float,
     s = _Sitl(seed, physics_dt_s, disturbance)
     try:
         ctl = LawController("gftsmc", "iohtc", s.vehicle)
+        arm = ArmComFeed(s.vehicle)
         s.boot_and_arm()
         ctl.reset()
         ground = np.asarray(s.fused_state().position_ned_m, dtype=float)
@@ -197,6 +227,7 @@ def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float,
         while s.sim.time_s < t_start + _CLIMB_S + _SETTLE_S - 1e-9:
             fs = s.fused_state()
             ctl.set_in_air(bool(-(fs.position_ned_m[2] - ground[2]) > 0.3))
+            ctl.set_arm_com(*arm.com(s.plant.servo_positions_rad()[:-1]))
             sp = ctl.update(fs, _climb_ref(ground, goal, s.sim.time_s - t_start, yaw_rad), dt)
             s.send_rates(sp.rates_frd_rad_s, sp.thrust_norm)
             s.sim.step_until(s.sim.time_s + dt)
@@ -270,6 +301,7 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
     ctl = LawController(position_law, attitude_law, s.vehicle)
     ctl.hte = prep.controller.hte  # type: ignore[attr-defined]  # the hover thrust learnt so far
     ctl.set_in_air(True)
+    arm = ArmComFeed(s.vehicle)
     mass = ctl.mass_kg
     dt = COMPANION_PERIOD_S
     n = int(round(duration_s / dt))
@@ -280,6 +312,7 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
         t = k * dt
         ref: PositionReference = trajectory.sample(t)
         fs = s.fused_state()
+        ctl.set_arm_com(*arm.com(s.plant.servo_positions_rad()[:-1]))
         sp = ctl.update(fs, ref, dt)
         s.send_rates(sp.rates_frd_rad_s, sp.thrust_norm)
         acc = ctl.position_law.status().output
@@ -345,6 +378,7 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
     hover = prep.controller.hte.hover_thrust_norm  # type: ignore[attr-defined]  # learnt in the hover
     law = make_attitude_law(attitude_law)
     rates = RateCommandConverter()
+    arm = ArmComFeed(s.vehicle)
     dt = COMPANION_PERIOD_S
     n = int(round(duration_s / dt))
     rec = _Recorder(n)
@@ -356,7 +390,10 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
         ref = reference.sample(t)
         fs = s.fused_state()
         q, w = fs.q_wxyz, fs.angular_velocity_frd_rad_s
-        ast = AttitudeState((float(q[0]), float(q[1]), float(q[2]), float(q[3])), (float(w[0]), float(w[1]), float(w[2])))
+        qt = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        # the arm's weight is known to the product (feed-forward); the 130 g load is not
+        tq_arm = arm.gravity_torque_frd_nm(arm.com(s.plant.servo_positions_rad()[:-1]), qt)
+        ast = AttitudeState(qt, (float(w[0]), float(w[1]), float(w[2])), tq_arm)
         cmd = law.update(ast, ref, dt)
         rc = rates.update(ast, cmd, dt)
         r22 = 1.0 - 2.0 * (float(q[1]) ** 2 + float(q[2]) ** 2)  # cos φ cos θ
