@@ -20,6 +20,7 @@ import asyncio
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from uamctl.app_config import ArmRuntimeConfig
 from uamctl.dynamixel.arm_bus import ArmBus, ArmState, ServoBusError
@@ -65,7 +66,7 @@ class ArmRunner:
         self._stop = asyncio.Event()
         # arm CoM for the flight laws' feed-forward: (arm CoM in body FRD, arm mass), at arm rate
         self.com: tuple[tuple[float, float, float], float] | None = None
-        self._geom = None
+        self._geom: Any = None   # uamctl.model.kinematics.ArmGeometry once set_vehicle ran
         self._carrying_kg = 0.0
 
     def set_vehicle(self, vehicle: object, carried_kg: float = 0.0) -> None:

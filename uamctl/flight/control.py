@@ -111,7 +111,7 @@ class LawController:
         ag = load_gains_file(gains_file, "attitude", attitude_law) if gains_file else None
         self.position_law = make_position_law(position_law, pg)
         self.attitude_law = make_attitude_law(attitude_law, ag)
-        self.curve = ThrustCurve.from_vehicle(vehicle)
+        self.curve = ThrustCurve.from_vehicle(vehicle)  # type: ignore[arg-type]
         self.conversion = ThrustConversionGains(tilt_max_rad=tilt_max_rad, thrust_max_norm=thrust_max_norm)
         self.mass_kg = float(vehicle.total_mass_kg)  # type: ignore[attr-defined]
         self.base_mass_kg = self.mass_kg

@@ -187,7 +187,7 @@ def waypoint_file(path: str | Path, hold_s: float = 2.0) -> SegmentMission:
     for need in ("t", "x", "y", "z"):
         if need not in header:
             raise ConfigError(f"{p}: line 1: header needs columns t,x,y,z[,yaw], got {','.join(header)}")
-    pts = []
+    pts: list[tuple[float, Vec3, float]] = []
     for n, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise ConfigError(f"{p}: line {n}: expected {len(header)} values, got {len(row)}")

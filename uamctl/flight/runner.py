@@ -156,7 +156,7 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
     if arm_runner is not None:
         arm = {"fault": arm_runner.fault or "", "cycles": arm_runner.stats.cycles, "timeouts": arm_runner.stats.timeouts,
                "deadline_misses": arm_runner.stats.deadline_misses, "gripper_commands": arm_runner.stats.gripper_commands,
-               "gripper_errors": arm_runner.stats.gripper_errors, "watchdog_rearms": arm_bus.watchdog_rearms + arm_runner.stats.watchdog_rearms}  # type: ignore[attr-defined]
+               "gripper_errors": arm_runner.stats.gripper_errors, "watchdog_rearms": getattr(arm_bus, "watchdog_rearms", 0) + arm_runner.stats.watchdog_rearms}
     m = core.manager
     return FlightResult(m.success, m.state.value, m.failure or (cl.last_error if cl.errors else ""),
                         tuple(core.events_seen), cl.timing(), metrics, link,

@@ -20,6 +20,7 @@ import os
 import socket
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from uamctl.link.client import MavlinkClient
 from uamctl.link.events import LinkEvent
@@ -53,7 +54,7 @@ class LinkTransport:
         self._closed = False
         self._udp: asyncio.DatagramTransport | None = None
         self._peer: tuple[str, int] | None = None
-        self._serial = None
+        self._serial: Any = None  # serial.Serial once open
         self._fd = -1
         self._backlog = bytearray()
         self._writer_on = False
