@@ -3,15 +3,22 @@
 The whole SITL (MuJoCo plant + sensors + PX4 emulation at its 4 ms update + servo firmware
 driving the arm) flies an offboard position hold at 2 m while the three arm joints follow slow
 sinusoids through their Goal Position. Setpoints are fed in-process at 20 Hz as a MAVSDK client
-would send them. Cases (JSON lines ``{"case", "metric", "value", "unit"}``):
+would send them. Cases (JSON lines ``{"case", "metric", "value", "unit"}``), each in wall time and
+in this process's CPU time (``_cpu``; the steadier figure on a shared host), best of ``REPEATS``:
 
 - ``bare_mj_step``: ``mujoco.mj_step(model, data, nstep=60000)`` of the same model (motors at
-  hover, no Python between steps) — the physics engine's own ceiling;
+  hover, no Python between steps), measured in this run — the physics engine's own ceiling and
+  the baseline of every ratio;
 - ``plant_only``: ``Plant.advance`` batched at the PX4 update interval, inputs held;
-- ``sitl_headless``: the SITL without MAVLink links;
+- ``sitl_headless``: the SITL without MAVLink links; ``physics_in_sitl`` is the CPU time its
+  ``Plant.advance`` calls took inside that flight (the same native steps, but between Python
+  work: the floor of the SITL at this update rate);
 - ``sitl_with_mavlink``: the same plus the API link's MAVLink server encoding the Onboard stream
   set (bytes discarded, no socket).
-Slowdowns are wall time over ``bare_mj_step``'s for the same 60 s. Run on a shared 2-core machine: numbers vary with load.
+
+Per SITL case: ``real_time_factor`` (60 s over the flight's time), ``slowdown_vs_bare_mj_step``
+(flight time over bare_mj_step's for the same 60 s) and ``goal_fraction`` (real-time factor over
+issue 2's goal of 50×).
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ from uamctl.model.vehicle import load_vehicle
 
 SIM_S = 60.0
 HOVER_Z_M = -2.0
+GOAL_X = 50.0
+REPEATS = 3  # best of: the host is shared, the minimum is the least disturbed run
 
 
 def emit(case: str, metric: str, value: float, unit: str) -> None:
@@ -43,14 +52,26 @@ def goal_ticks(rad: float) -> bytes:
     return int(round(ct.POSITION_CENTER_TICK + rad / ct.POSITION_RAD_PER_TICK)).to_bytes(4, "little", signed=True)
 
 
-def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s: float = 0.001) -> tuple[float, dict]:
-    """Run the hover; returns (wall seconds of the flight, final-state summary)."""
+def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s: float = 0.001,
+              time_physics: bool = False) -> tuple[float, dict]:
+    """Run the hover; returns (wall seconds of the flight, final-state summary with ``cpu_s``, the
+    thread CPU time of the flight, and with ``time_physics`` ``physics_cpu_s``, that of its
+    ``Plant.advance`` calls: two clock reads per call, so not in the headline runs)."""
     rt = build_sitl(SitlOptions(udp=False, seed=seed, physics_dt_s=physics_dt_s))
     sim = rt.sim
     stack = sim.stack
     if with_mavlink:
         server = Px4MavlinkServer(stack, rt.params, sim.telemetry, ServerConfig(datarate_b_s=4e6))
         sim.add_endpoint(server, None)
+    physics_ns = [0]
+    advance = sim.plant.advance
+
+    def timed_advance(n_steps: int = 1) -> None:
+        t = time.thread_time_ns()
+        advance(n_steps)
+        physics_ns[0] += time.thread_time_ns() - t
+    if time_physics:
+        sim.plant.advance = timed_advance  # type: ignore[method-assign]
     bus = sim.servo_bus
     devices = [bus.devices[i] for i in bus.ids]
     for d in devices:
@@ -69,8 +90,9 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s
         sim.run_for(0.05)
     r1 = stack.handle_command(VehicleCommand(176, 1, 6, 0), sim.time_s)
     r2 = stack.handle_command(VehicleCommand(400, 1, 0), sim.time_s)
+    physics_ns[0] = 0
     t0 = time.perf_counter()
-    c0 = time.process_time()
+    c0 = time.thread_time()
     t_end = sim.time_s + duration_s
     k = 0
     while sim.time_s < t_end - 1e-9:
@@ -84,54 +106,74 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s
         if with_mavlink:
             sim.endpoints[0].server.data_to_send()
     wall = time.perf_counter() - t0
-    cpu = time.process_time() - c0
+    cpu = time.thread_time() - c0
     truth = sim.truth
     est = sim.telemetry.estimate
     # z in the estimator's frame (origin where the vehicle booted), the frame of the setpoint.
     summary = {"mode_ack": int(r1.result), "arm_ack": int(r2.result), "nav_state": int(stack.status().nav_state),
                "armed": stack.status().armed, "z_m": float(est.position_ned_m[2]),
-               "joint_rad": [round(float(q), 3) for q in truth.joint_position_rad], "cpu_s": cpu}
+               "joint_rad": [round(float(q), 3) for q in truth.joint_position_rad], "cpu_s": cpu,
+               "physics_cpu_s": physics_ns[0] * 1e-9 if time_physics else math.nan}
     rt.close()
     return wall, summary
 
 
-def bare_mj_step(n_steps: int, cpu: bool = False) -> float:
+def bare_mj_step(n_steps: int) -> tuple[float, float]:
+    """(wall s, CPU s) of ``n_steps`` native steps of the same model, motors at hover."""
     vehicle = load_vehicle(None)
     plant = Plant(vehicle, timestep_s=0.001)
     plant.set_motor_commands(np.full(4, hover_command(vehicle)), armed=True)
     m, d = plant.model, plant.data
-    clock = time.process_time if cpu else time.perf_counter
-    t0 = clock()
+    t0, c0 = time.perf_counter(), time.thread_time()
     mujoco.mj_step(m, d, nstep=n_steps)
-    return clock() - t0
+    return time.perf_counter() - t0, time.thread_time() - c0
 
 
-def plant_only(n_steps: int, batch: int = 4) -> float:
+def plant_only(n_steps: int, batch: int = 4) -> tuple[float, float]:
     vehicle = load_vehicle(None)
     plant = Plant(vehicle, timestep_s=0.001)
     plant.set_motor_commands(np.full(4, hover_command(vehicle)), armed=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(n_steps // batch):
         plant.advance(batch)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.thread_time() - c0
+
+
+def emit_pair(case: str, metric: str, wall_value: float, cpu_value: float, unit: str) -> None:
+    emit(case, metric, wall_value, unit)
+    emit(case, metric + "_cpu", cpu_value, unit)
 
 
 def main() -> int:
     n = int(SIM_S / 0.001)
-    base = bare_mj_step(n)
-    emit("bare_mj_step", "real_time_factor", SIM_S / base, "x")
-    emit("bare_mj_step", "real_time_factor_cpu", SIM_S / bare_mj_step(n, cpu=True), "x")
-    plant = plant_only(n)
-    emit("plant_only", "real_time_factor", SIM_S / plant, "x")
-    emit("plant_only", "slowdown_vs_bare_mj_step", plant / base, "x")
+    base = [bare_mj_step(n) for _ in range(REPEATS)]
+    base_wall, base_cpu = min(b[0] for b in base), min(b[1] for b in base)
+    emit_pair("bare_mj_step", "real_time_factor", SIM_S / base_wall, SIM_S / base_cpu, "x")
+    emit_pair("bare_mj_step", "time_per_step", base_wall / n * 1e6, base_cpu / n * 1e6, "us")
+    plant = [plant_only(n) for _ in range(REPEATS)]
+    p_wall, p_cpu = min(p[0] for p in plant), min(p[1] for p in plant)
+    emit_pair("plant_only", "real_time_factor", SIM_S / p_wall, SIM_S / p_cpu, "x")
+    emit_pair("plant_only", "slowdown_vs_bare_mj_step", p_wall / base_wall, p_cpu / base_cpu, "x")
     for case, mav in (("sitl_headless", False), ("sitl_with_mavlink", True)):
-        wall, summary = fly_hover(SIM_S, mav)
-        emit(case, "real_time_factor", SIM_S / wall, "x")
-        # CPU time of this process: what the numbers are on an unloaded core (the host is shared).
-        emit(case, "real_time_factor_cpu", SIM_S / summary["cpu_s"], "x")
-        emit(case, "slowdown_vs_bare_mj_step", wall / base, "x")
-        emit(case, "hover_z_error", abs(summary["z_m"] - HOVER_Z_M), "m")
-        print(json.dumps({"case": case, "metric": "final_state", "value": summary, "unit": ""}), file=sys.stderr)
+        runs = [fly_hover(SIM_S, mav) for _ in range(REPEATS)]
+        wall = min(r[0] for r in runs)
+        best = min((r[1] for r in runs), key=lambda s: s["cpu_s"])
+        cpu = best["cpu_s"]
+        emit_pair(case, "real_time_factor", SIM_S / wall, SIM_S / cpu, "x")
+        emit_pair(case, "time_per_step", wall / n * 1e6, cpu / n * 1e6, "us")
+        emit_pair(case, "slowdown_vs_bare_mj_step", wall / base_wall, cpu / base_cpu, "x")
+        emit_pair(case, "goal_fraction", SIM_S / wall / GOAL_X, SIM_S / cpu / GOAL_X, "")
+        if not mav:
+            timed = [fly_hover(SIM_S, False, time_physics=True)[1] for _ in range(REPEATS)]
+            sel = min(timed, key=lambda s: s["cpu_s"])
+            phys, timed_cpu = sel["physics_cpu_s"], sel["cpu_s"]
+            emit("physics_in_sitl", "time_per_step_cpu", phys / n * 1e6, "us")
+            emit("physics_in_sitl", "share_of_sitl_cpu", phys / timed_cpu, "")
+            emit("physics_in_sitl", "slowdown_vs_bare_mj_step_cpu", phys / base_cpu, "x")
+            # with every Python part free, the SITL could run no faster than its physics
+            emit("physics_in_sitl", "real_time_factor_cpu", SIM_S / phys, "x")
+        emit(case, "hover_z_error", abs(best["z_m"] - HOVER_Z_M), "m")
+        print(json.dumps({"case": case, "metric": "final_state", "value": best, "unit": ""}), file=sys.stderr)
     return 0
 
 

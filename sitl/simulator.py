@@ -237,7 +237,8 @@ class Simulator:
         tel.battery = batt
         out = self.stack.update(now, imu, est, batt)
         motor = out.motor
-        if not np.all(np.isfinite(motor)):
+        isf = math.isfinite
+        if not all(isf(x) for x in (motor.tolist() if isinstance(motor, np.ndarray) else motor)):
             # The stack must never command NaN; if it does, cut the motors rather than crash.
             motor = np.zeros(4)
             self.broadcast_statustext(Severity.EMERGENCY, "SITL: non-finite motor command, motors stopped")

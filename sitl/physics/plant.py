@@ -323,7 +323,10 @@ class Plant:
         caller and raises ``ValueError``.
         """
         try:
-            u0, u1, u2, u3 = (float(x) for x in u)  # type: ignore[union-attr,arg-type]
+            if isinstance(u, np.ndarray) and u.dtype == np.float64 and u.ndim == 1:
+                u0, u1, u2, u3 = u.tolist()   # the flight stack's array: no per-element float()
+            else:
+                u0, u1, u2, u3 = (float(x) for x in u)  # type: ignore[union-attr,arg-type]
         except (TypeError, ValueError):
             raise ValueError(f"set_motor_commands: need 4 commands, got {u!r}") from None
         if not math.isfinite(u0 + u1 + u2 + u3):
@@ -340,17 +343,20 @@ class Plant:
         a, idle, k = self._curve_a, self._idle, self._thrust_scale
         span = 1.0 - idle
         ms = self._motor_scale_list
-        for i, ui in enumerate(self._u):
+        out = []
+        for ui, msi in zip(self._u, ms):
             v = (ui - idle) / span
             v = 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
-            ctrl[i] = ((1.0 - a) * v + a * v * v) * k * ms[i]
+            out.append(((1.0 - a) * v + a * v * v) * k * msi)
+        ctrl[0:4] = out
 
     def set_servo_voltages(self, v: ArrayLike) -> None:
         """Terminal voltages (V) per servo, servo-ID order; saturated at ±supply.
 
         A non-finite voltage or a wrong count is the caller's bug and raises ``ValueError``.
         """
-        vv = [float(x) for x in v]  # type: ignore[union-attr,arg-type]
+        vv = v.tolist() if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.ndim == 1 \
+            else [float(x) for x in v]  # type: ignore[union-attr,arg-type]
         if len(vv) != self.n_servos or not math.isfinite(sum(vv)):
             raise ValueError(f"set_servo_voltages: need {self.n_servos} finite voltages, got {v!r}")
         s = self._supply_v
@@ -533,8 +539,12 @@ class Plant:
         wn, gn = self._wind_ned, self._gust_ned
         f = self._xfrc_vehicle
         # world NED -> MuJoCo ENU (sitl.physics.frames): (n, e, d) -> (e, n, -d)
-        f[0:3] = (kdv * (wn[1] + gn[1]), kdv * (wn[0] + gn[0]), -kdv * (wn[2] + gn[2]))
-        if self._jr > 0.0:
+        wn0, wn1, wn2 = wn.tolist()
+        gn0, gn1, gn2 = gn.tolist()
+        fe, fn, fu = kdv * (wn1 + gn1), kdv * (wn0 + gn0), -kdv * (wn2 + gn2)
+        if self._jr <= 0.0:
+            f[0:3] = (fe, fn, fu)
+        else:
             # Rotor angular momentum h = Jr·Σ sᵢωᵢ along FLU +z (s = +1: CCW seen from above). The
             # body feels -ω × h (gyroscopic) and -dh/dt (the reaction of spinning rotors up or down,
             # dωᵢ/dt from the lag: (ω_cmd - ω)/τ, the speed-domain form of the thrust lag).
@@ -554,8 +564,8 @@ class Plant:
             _, _, _, wx, wy, _ = self._qvel[0:6].tolist()
             tx, ty, tz = -wy * hz, wx * hz, -hzdot
             r = self._xmat_vehicle.tolist()
-            f[3:6] = (r[0] * tx + r[1] * ty + r[2] * tz, r[3] * tx + r[4] * ty + r[5] * tz,
-                      r[6] * tx + r[7] * ty + r[8] * tz)
+            f[:] = (fe, fn, fu, r[0] * tx + r[1] * ty + r[2] * tz, r[3] * tx + r[4] * ty + r[5] * tz,
+                    r[6] * tx + r[7] * ty + r[8] * tz)
         if self._loads_dirty:
             self.data.qfrc_applied[self._joint_dof_for_servo] = self._joint_load
             self._loads_dirty = False
@@ -580,14 +590,17 @@ class Plant:
 
     def servo_positions_rad(self) -> np.ndarray:
         """Output shaft angles, servo-ID order (joint angles, then the gripper servo's angle)."""
-        q = self.data.qpos[self._jq]
-        q[-1] = self._grip.servo_rad(q[-1])
-        return q
+        # plain-float path (called at the servo firmware rate): one list copy, no fancy indexing
+        q = self._qpos.tolist()
+        out = q[self._jq_arm]
+        out.append(self._grip.servo_rad(q[self._jq_grip]))
+        return np.array(out)
 
     def servo_velocities_rad_s(self) -> np.ndarray:
-        v = self.data.qvel[self._jv]
-        v[-1] = v[-1] / self._grip.gap_per_rad_m
-        return v
+        v = self._qvel.tolist()
+        out = v[self._jv_arm]
+        out.append(v[self._jv_grip] / self._grip.gap_per_rad_m)
+        return np.array(out)
 
     def servo_torques_nm(self) -> np.ndarray:
         """Torque each servo's motor applies at its output (actuator force), servo-ID order."""
@@ -604,8 +617,9 @@ class Plant:
 
     def truth(self) -> TruthState:
         """Ground truth now (NED/FRD; see the module docstring for the timing of each field)."""
-        # One list copy per MjData array, then plain float arithmetic: the cheapest way in Python
-        # to build the ~15 small owned arrays a TruthState carries.
+        # One list copy per MjData array, plain float arithmetic, then one numpy array whose
+        # slices are the TruthState's vectors (views of a buffer of their own, not of MjData):
+        # the cheapest way in Python to build the ~11 small arrays a TruthState carries.
         qp = self._qpos.tolist()
         qv = self._qvel.tolist()
         sd = self._sensordata.tolist()
@@ -624,22 +638,33 @@ class Plant:
         sq = math.sqrt
         a = self._payload_qpos
         t0 = self._touch_adr
+        nj = self.n_joints
+        flat = [py, px, -pz, vy, vx, -vz, c0 / n, c1 / n, c2 / n, c3 / n, wx, -wy, -wz, dwx, -dwy, -dwz,
+                ax, -ay, -az]
+        flat += qp[self._jq_arm]
+        flat += qv[self._jv_arm]
+        flat += [kw * sq(x) for x in th]
+        flat += th
+        flat += (qp[a + 1], qp[a], -qp[a + 2])
+        buf = np.array(flat)
+        j = 19 + nj
+        r = j + nj
         return TruthState(
             self.data.time,
-            np.array((py, px, -pz)),
-            np.array((vy, vx, -vz)),
-            np.array((c0 / n, c1 / n, c2 / n, c3 / n)),
-            np.array((wx, -wy, -wz)),
-            np.array((dwx, -dwy, -dwz)),
-            np.array((ax, -ay, -az)),
-            np.array(qp[self._jq_arm]),
-            np.array(qv[self._jv_arm]),
+            buf[0:3],
+            buf[3:6],
+            buf[6:10],
+            buf[10:13],
+            buf[13:16],
+            buf[16:19],
+            buf[19:j],
+            buf[j:r],
             qp[self._jq_grip],
-            np.array([kw * sq(x) for x in th]),
-            np.array(th),
+            buf[r:r + 4],
+            buf[r + 4:r + 8],
             any(sd[t0:t0 + 4]),
             self._attached,
-            np.array((qp[a + 1], qp[a], -qp[a + 2])),
+            buf[r + 8:r + 11],
         )
 
     def total_mass_kg(self) -> float:

@@ -67,6 +67,8 @@ from uamctl.dynamixel.protocol import (
 from uamctl.model.servo_motor import MotorConstants
 
 _TWO_PI = 2.0 * math.pi
+_CENTER_TICK = ct.POSITION_CENTER_TICK
+_RAD_PER_TICK = ct.POSITION_RAD_PER_TICK
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -118,6 +120,7 @@ class EmulatedServo:
         self.temperature_c = self.config.ambient_c
         self._ke_n = motor.ke_v_s_rad * motor.gear_ratio
         self._volt_per_pwm = self._supply_v / motor.pwm_limit_tick
+        self._resistance_ohm = motor.resistance_ohm
         self._overload_torque_a = (self.config.overload_torque_fraction * motor.stall_torque_nm
                                    / (motor.kt_nm_a * motor.gear_ratio))
         self.joint_pos_rad = 0.0
@@ -137,6 +140,7 @@ class EmulatedServo:
     def supply_v(self, volts: float) -> None:
         self._supply_v = float(volts)
         self._volt_per_pwm = self._supply_v / self.motor.pwm_limit_tick
+        self._supply_check_cache()
 
     def place(self, joint_pos_rad: float) -> None:
         """Power the servo up with its joint at ``joint_pos_rad`` (before the first step)."""
@@ -243,6 +247,7 @@ class EmulatedServo:
         self._goal_current_a = g("Goal Current") / 1000.0 if self._has_goal_current else 0.0
         self._min_voltage_tick = g("Min Voltage Limit")
         self._max_voltage_tick = g("Max Voltage Limit")
+        self._supply_check_cache()
 
     # ------------------------------------------------------------------ angle <-> ticks
     def _present_pos_ticks(self) -> float:
@@ -273,11 +278,17 @@ class EmulatedServo:
         if dt < 0.0:
             dt = 0.0
         self._last_step_s = now_s
-        self._check_watchdog(now_s)
-        qd_motor = -joint_vel_rad_s if self._reverse else joint_vel_rad_s
+        if self._watchdog_ticks > 0:
+            self._check_watchdog(now_s)
+        reverse = self._reverse
+        qd_motor = -joint_vel_rad_s if reverse else joint_vel_rad_s
         emf = self._ke_n * qd_motor
         if self.mem[64] == 1:
-            pwm = self._control(dt, emf)
+            mode = self._mode
+            if mode == ct.MODE_POSITION or mode == ct.MODE_EXTENDED_POSITION:
+                pwm = self._position_pid(dt)   # the usual case, without the mode dispatch
+            else:
+                pwm = self._control(dt, emf)
             v_motor = pwm * self._volt_per_pwm  # 885 = 100 % duty
             self._pwm_out = pwm
         else:
@@ -286,12 +297,14 @@ class EmulatedServo:
             self._traj_pos = self._present_pos_ticks()
             self._traj_vel = 0.0
             v_motor = emf  # open H-bridge: the terminals show the back-EMF, no current
-        i = (v_motor - emf) / self.motor.resistance_ohm
+        i = (v_motor - emf) / self._resistance_ohm
         self.current_a = i
         self._thermal(i, dt)
-        self._overload(i, dt)
-        self._voltage_check()
-        v_joint = -v_motor if self._reverse else v_motor
+        if i >= self._overload_torque_a or -i >= self._overload_torque_a or self._overload_s != 0.0:
+            self._overload(i, dt)
+        if not self._supply_in_limits:
+            self._voltage_check()
+        v_joint = -v_motor if reverse else v_motor
         self.voltage_v = v_joint
         return v_joint
 
@@ -316,10 +329,19 @@ class EmulatedServo:
 
     def _position_pid(self, dt: float) -> float:
         dt_ms = dt * 1000.0
-        present = self._present_pos_ticks()
-        acc_ff = self._profile(dt)
+        # _present_pos_ticks() and _present_vel_ticks_s(), inlined (the firmware's hot path)
+        if self._reverse:
+            q, v = -self.joint_pos_rad, -self.joint_vel_rad_s
+        else:
+            q, v = self.joint_pos_rad, self.joint_vel_rad_s
+        present = _CENTER_TICK + q / _RAD_PER_TICK + self._homing
+        if self._prof_vel == 0 and self._prof_acc == 0:
+            self._traj_pos, self._traj_vel = float(self._goal_pos), 0.0   # _profile(): no profile
+            acc_ff = 0.0
+        else:
+            acc_ff = self._profile(dt)
         err = self._traj_pos - round(present)
-        derr_ms = (self._traj_vel - self._present_vel_ticks_s()) / 1000.0
+        derr_ms = (self._traj_vel - v / _RAD_PER_TICK) / 1000.0
         pwm = self._kpp * err + self._kpi * self._integral + self._kpd * derr_ms
         pwm += self._kff1 * self._traj_vel / 1000.0 + self._kff2 * acc_ff / 1e6
         limit = min(abs(self._goal_pwm), self._pwm_limit)
@@ -370,7 +392,7 @@ class EmulatedServo:
 
     def _thermal(self, i: float, dt: float) -> None:
         c = self.config
-        p = i * i * self.motor.resistance_ohm
+        p = i * i * self._resistance_ohm
         self.temperature_c += dt * (p - (self.temperature_c - c.ambient_c) / c.thermal_resistance_k_w) / c.thermal_capacity_j_k
         if round(self.temperature_c) >= self._temp_limit:  # the servo compares its 1 °C reading
             self._hardware_fault(ct.HW_OVERHEATING)
@@ -382,6 +404,12 @@ class EmulatedServo:
                 self._hardware_fault(ct.HW_OVERLOAD)
         else:
             self._overload_s = 0.0
+
+    def _supply_check_cache(self) -> None:
+        """Whether the supply is inside the voltage limits (changes only with the supply or the
+        limits, so the firmware loop reads a flag instead of re-rounding every step)."""
+        v_tick = round(self._supply_v / ct.VOLTAGE_V_PER_TICK)
+        self._supply_in_limits = self._min_voltage_tick <= v_tick <= self._max_voltage_tick
 
     def _voltage_check(self) -> None:
         v_tick = round(self.supply_v / ct.VOLTAGE_V_PER_TICK)
