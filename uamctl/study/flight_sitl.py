@@ -202,22 +202,26 @@ class HoverStart:
     frame_offset_ned_m: np.ndarray
     hover_point_ned_m: np.ndarray
     prepare_wall_time_s: float
+    arm_feedforward: bool = True
 
     def close(self) -> None:
         self.sitl.close()
 
 
 def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float, *, disturbance: FlightDisturbance,
-                  seed: int = 0, physics_dt_s: float = 0.0005, height_above_ground: bool = False) -> HoverStart:
+                  seed: int = 0, physics_dt_s: float = 0.0005, height_above_ground: bool = False,
+                  arm_feedforward: bool = True) -> HoverStart:
     """Boot, arm in OFFBOARD, climb along a quintic and hover at ``hover_point_ned_m`` (EKF frame;
-    with ``height_above_ground`` its z is taken as up from the ground under the vehicle)."""
+    with ``height_above_ground`` its z is taken as up from the ground under the vehicle).
+    ``arm_feedforward``: feed the arm's CoM to the attitude law as the product does (False = a
+    glue without the arm model); the experiment phase uses the same choice."""
     from uamctl.flight.control import LawController
 
     t_wall = time.perf_counter()
     s = _Sitl(seed, physics_dt_s, disturbance)
     try:
         ctl = LawController("gftsmc", "iohtc", s.vehicle)
-        arm = ArmComFeed(s.vehicle)
+        arm = ArmComFeed(s.vehicle) if arm_feedforward else None
         s.boot_and_arm()
         ctl.reset()
         ground = np.asarray(s.fused_state().position_ned_m, dtype=float)
@@ -227,7 +231,8 @@ def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float,
         while s.sim.time_s < t_start + _CLIMB_S + _SETTLE_S - 1e-9:
             fs = s.fused_state()
             ctl.set_in_air(bool(-(fs.position_ned_m[2] - ground[2]) > 0.3))
-            ctl.set_arm_com(*arm.com(s.plant.servo_positions_rad()[:-1]))
+            if arm is not None:
+                ctl.set_arm_com(*arm.com(s.plant.servo_positions_rad()[:-1]))
             sp = ctl.update(fs, _climb_ref(ground, goal, s.sim.time_s - t_start, yaw_rad), dt)
             s.send_rates(sp.rates_frd_rad_s, sp.thrust_norm)
             s.sim.step_until(s.sim.time_s + dt)
@@ -236,7 +241,7 @@ def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float,
         raise
     # the EKF's origin is the truth position at boot: truth → the companion's frame (the estimate's
     # own wandering error stays in the scored error: the vehicle flies on it)
-    return HoverStart(s, ctl, -s.origin_ned_m, goal, time.perf_counter() - t_wall)
+    return HoverStart(s, ctl, -s.origin_ned_m, goal, time.perf_counter() - t_wall, arm_feedforward)
 
 
 def fork_each(prepare, runners: list) -> list:  # type: ignore[no-untyped-def,type-arg]
@@ -301,7 +306,7 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
     ctl = LawController(position_law, attitude_law, s.vehicle)
     ctl.hte = prep.controller.hte  # type: ignore[attr-defined]  # the hover thrust learnt so far
     ctl.set_in_air(True)
-    arm = ArmComFeed(s.vehicle)
+    arm = ArmComFeed(s.vehicle) if prep.arm_feedforward else None
     mass = ctl.mass_kg
     dt = COMPANION_PERIOD_S
     n = int(round(duration_s / dt))
@@ -312,7 +317,8 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
         t = k * dt
         ref: PositionReference = trajectory.sample(t)
         fs = s.fused_state()
-        ctl.set_arm_com(*arm.com(s.plant.servo_positions_rad()[:-1]))
+        if arm is not None:
+            ctl.set_arm_com(*arm.com(s.plant.servo_positions_rad()[:-1]))
         sp = ctl.update(fs, ref, dt)
         s.send_rates(sp.rates_frd_rad_s, sp.thrust_norm)
         acc = ctl.position_law.status().output
@@ -378,7 +384,7 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
     hover = prep.controller.hte.hover_thrust_norm  # type: ignore[attr-defined]  # learnt in the hover
     law = make_attitude_law(attitude_law)
     rates = RateCommandConverter()
-    arm = ArmComFeed(s.vehicle)
+    arm = ArmComFeed(s.vehicle) if prep.arm_feedforward else None
     dt = COMPANION_PERIOD_S
     n = int(round(duration_s / dt))
     rec = _Recorder(n)
@@ -392,7 +398,8 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
         q, w = fs.q_wxyz, fs.angular_velocity_frd_rad_s
         qt = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
         # the arm's weight is known to the product (feed-forward); the 130 g load is not
-        tq_arm = arm.gravity_torque_frd_nm(arm.com(s.plant.servo_positions_rad()[:-1]), qt)
+        tq_arm = (arm.gravity_torque_frd_nm(arm.com(s.plant.servo_positions_rad()[:-1]), qt) if arm is not None
+                  else (0.0, 0.0, 0.0))
         ast = AttitudeState(qt, (float(w[0]), float(w[1]), float(w[2])), tq_arm)
         cmd = law.update(ast, ref, dt)
         rc = rates.update(ast, cmd, dt)
