@@ -8,7 +8,9 @@ in this process's CPU time (``_cpu``; the steadier figure on a shared host), bes
 
 - ``bare_mj_step``: ``mujoco.mj_step(model, data, nstep=60000)`` of the same model (motors at
   hover, no Python between steps), measured in this run — the physics engine's own ceiling and
-  the baseline of every ratio;
+  a baseline of every ratio (it starts on the ground: contacts until the thrust lifts it);
+- ``bare_mj_step_airborne``: the same in hover at 2 m with the rotors spun up (the state the
+  SITL's hover is in), the other baseline;
 - ``plant_only``: ``Plant.advance`` batched at the PX4 update interval, inputs held;
 - ``sitl_headless``: the SITL without MAVLink links; ``physics_in_sitl`` is the CPU time its
   ``Plant.advance`` calls took inside that flight (the same native steps, but between Python
@@ -129,6 +131,26 @@ def bare_mj_step(n_steps: int) -> tuple[float, float]:
     return time.perf_counter() - t0, time.thread_time() - c0
 
 
+def bare_mj_step_airborne(n_steps: int, chunk: int = 100) -> tuple[float, float]:
+    """(wall s, CPU s) of ``n_steps`` native steps in hover at 2 m, rotors spun up, no contact:
+    the physics state the SITL's hover is in. Open loop the vehicle would drift to the ground in
+    60 s, so every ``chunk`` steps the state is put back (``mj_copyData``, ~1 % of the chunk)."""
+    vehicle = load_vehicle(None)
+    plant = Plant(vehicle, timestep_s=0.001)
+    plant.reset(position_ned_m=(0.0, 0.0, HOVER_Z_M))
+    plant.set_motor_commands(np.full(4, hover_command(vehicle)), armed=True)
+    m, d = plant.model, plant.data
+    d.act[0:4] = d.ctrl[0:4]
+    mujoco.mj_forward(m, d)
+    start = mujoco.MjData(m)
+    mujoco.mj_copyData(start, m, d)
+    t0, c0 = time.perf_counter(), time.thread_time()
+    for _ in range(n_steps // chunk):
+        mujoco.mj_copyData(d, m, start)
+        mujoco.mj_step(m, d, nstep=chunk)
+    return time.perf_counter() - t0, time.thread_time() - c0
+
+
 def plant_only(n_steps: int, batch: int = 4) -> tuple[float, float]:
     vehicle = load_vehicle(None)
     plant = Plant(vehicle, timestep_s=0.001)
@@ -150,6 +172,10 @@ def main() -> int:
     base_wall, base_cpu = min(b[0] for b in base), min(b[1] for b in base)
     emit_pair("bare_mj_step", "real_time_factor", SIM_S / base_wall, SIM_S / base_cpu, "x")
     emit_pair("bare_mj_step", "time_per_step", base_wall / n * 1e6, base_cpu / n * 1e6, "us")
+    air = [bare_mj_step_airborne(n) for _ in range(REPEATS)]
+    air_wall, air_cpu = min(b[0] for b in air), min(b[1] for b in air)
+    emit_pair("bare_mj_step_airborne", "real_time_factor", SIM_S / air_wall, SIM_S / air_cpu, "x")
+    emit_pair("bare_mj_step_airborne", "time_per_step", air_wall / n * 1e6, air_cpu / n * 1e6, "us")
     plant = [plant_only(n) for _ in range(REPEATS)]
     p_wall, p_cpu = min(p[0] for p in plant), min(p[1] for p in plant)
     emit_pair("plant_only", "real_time_factor", SIM_S / p_wall, SIM_S / p_cpu, "x")
@@ -162,6 +188,7 @@ def main() -> int:
         emit_pair(case, "real_time_factor", SIM_S / wall, SIM_S / cpu, "x")
         emit_pair(case, "time_per_step", wall / n * 1e6, cpu / n * 1e6, "us")
         emit_pair(case, "slowdown_vs_bare_mj_step", wall / base_wall, cpu / base_cpu, "x")
+        emit_pair(case, "slowdown_vs_bare_mj_step_airborne", wall / air_wall, cpu / air_cpu, "x")
         emit_pair(case, "goal_fraction", SIM_S / wall / GOAL_X, SIM_S / cpu / GOAL_X, "")
         if not mav:
             timed = [fly_hover(SIM_S, False, time_physics=True)[1] for _ in range(REPEATS)]
@@ -170,6 +197,7 @@ def main() -> int:
             emit("physics_in_sitl", "time_per_step_cpu", phys / n * 1e6, "us")
             emit("physics_in_sitl", "share_of_sitl_cpu", phys / timed_cpu, "")
             emit("physics_in_sitl", "slowdown_vs_bare_mj_step_cpu", phys / base_cpu, "x")
+            emit("physics_in_sitl", "slowdown_vs_bare_mj_step_airborne_cpu", phys / air_cpu, "x")
             # with every Python part free, the SITL could run no faster than its physics
             emit("physics_in_sitl", "real_time_factor_cpu", SIM_S / phys, "x")
         emit(case, "hover_z_error", abs(best["z_m"] - HOVER_Z_M), "m")
