@@ -127,11 +127,11 @@ class _Sitl:
         if d.mass_scale != 1.0 or d.inertia_scale != 1.0:
             self.plant.set_model_error(mass_scale=d.mass_scale, inertia_scale=d.inertia_scale)  # type: ignore[attr-defined]
         for slot, (mass, pos) in enumerate(d.point_masses):
-            self.plant.set_point_mass(slot, mass, pos)
+            self.plant.set_point_mass(slot, mass, list(pos))
         if d.payload_in_gripper:
             self.plant.attach_payload()
         if any(d.wind_ned_m_s) or d.gust_sigma_m_s:
-            self.plant.set_wind(d.wind_ned_m_s, gust_sigma_m_s=d.gust_sigma_m_s)
+            self.plant.set_wind(list(d.wind_ned_m_s), gust_sigma_m_s=d.gust_sigma_m_s)
         self.vehicle = self.plant.vehicle  # type: ignore[attr-defined]
         # sitl.sensors.estimator: the EKF origin is the first truth it sees (the vehicle at rest now)
         self.origin_ned_m = np.asarray(self.plant.truth().position_ned_m, dtype=float).copy()

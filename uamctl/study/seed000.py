@@ -111,7 +111,8 @@ def _flight_traces(path: str, disturbed: bool, duration_s: float, seed: int) -> 
     fd = FlightDisturbance(mass_scale=1.2, inertia_scale=1.2, payload_in_gripper=True, wind_ned_m_s=(3.0, 0.0, 0.0),
                            gust_sigma_m_s=0.5) if disturbed else FlightDisturbance()
     r0 = traj.sample(0.0)
-    start = tuple(float(a + b) for a, b in zip(r0.position_ned_m, INITIAL_OFFSET_NED_M, strict=True))
+    (x0, y0, z0), (dx, dy, dz) = r0.position_ned_m, INITIAL_OFFSET_NED_M
+    start = (x0 + dx, y0 + dy, z0 + dz)
     prepare = partial(prepare_hover, start, r0.yaw_rad, disturbance=fd, seed=seed)
     runs = fork_each(prepare, [partial(_fly, law=law, trajectory=traj, duration_s=duration_s) for law in LAWS])
     return [Trace(f.t_s, f.position_ned_m - f.position_ref_ned_m, f.position_ned_m, f.position_ref_ned_m,

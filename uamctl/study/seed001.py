@@ -47,7 +47,7 @@ def _runs(duration_s: float, seed: int) -> dict:  # type: ignore[type-arg]
     from uamctl.study.flight_sitl import FlightDisturbance, fork_each, prepare_hover
 
     pm = mass_at_rotor(load_vehicle(), LOAD_ROTOR, LOAD_KG)
-    d = FlightDisturbance(point_masses=((pm.mass_kg, tuple(pm.position_frd_m)),))
+    d = FlightDisturbance(point_masses=((pm.mass_kg, pm.position_frd_m),))
     ref = AttitudeSinusoid()
     yaw0 = ref.euler(0.0)[0][2]
     prepare = partial(prepare_hover, (0.0, 0.0, -HOVER_HEIGHT_M), yaw0, disturbance=d, seed=seed, height_above_ground=True)
