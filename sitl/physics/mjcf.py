@@ -53,6 +53,12 @@ What is in the model (names are part of the interface; ``Plant`` and tests look 
   static ``pedestal`` at ``payload.position_ned_m``; weld equality ``grasp`` (wrist ↔ payload,
   inactive) that the plant activates when the jaws close on it.
 * ``ground`` plane at NED z = 0.
+* ``mount="gimbal"`` (a gimbal test stand): the freejoint is replaced by the ball joint
+  ``vehicle_ball`` at the body origin, whose body is fixed in the world ``stand_height_m`` above
+  the ground (NED (0, 0, -stand_height_m)): the body origin (the airframe CoM) is pinned and the
+  attitude is free. The vehicle's ground contact pairs are left out (a stand keeps the gear off
+  the floor, and the arm cannot reach it from a pivot higher than the arm is long; checked).
+  Its 3 DOFs carry the angular drag ``-KDW·ω`` (body frame); there is no linear drag to model.
 
 Generalized coordinates (MuJoCo order, stable):
 
@@ -61,7 +67,8 @@ Generalized coordinates (MuJoCo order, stable):
     qvel = [vehicle lin. vel ENU (3), vehicle ang. vel FLU (3), joint1..N rates, gap rate,
             payload lin (3), payload ang (3)]
 
-(the payload entries only if ``payload=True``). With the default 3-joint arm: the joints are
+(the payload entries only if ``payload=True``). On the gimbal stand the vehicle's entries are
+``qpos = [vehicle quat FLU->ENU (4), ...]``, ``qvel = [vehicle ang. vel FLU (3), ...]``. With the default 3-joint arm: the joints are
 ``qpos[7:10]`` / ``qvel[6:9]``; :func:`joint_indices` gives them for any model.
 
 Sleeping (MuJoCo's island sleep) is enabled: the payload resting on its pedestal goes to sleep and
@@ -93,6 +100,7 @@ FINGER_THICKNESS_M = 0.008
 DYNAMIXEL_TICKS_PER_REV = 4096
 DYNAMIXEL_CENTER_TICK = 2048
 THRUST_HEADROOM = 2.0  # ctrl may go to 2x max thrust (thrust_scale > 1)
+MOUNTS = ("free", "gimbal")
 
 # Vehicle geoms that collide (with the ground and the payload), and their sliding friction.
 _VEHICLE_COLLIDERS = ("foot0", "foot1", "foot2", "foot3", "frame", "palm", "jaw_fixed", "jaw")
@@ -167,15 +175,24 @@ def build_mjcf(
     payload: bool = True,
     extra_masses: Iterable[PointMass | tuple[float, Iterable[float]]] = (),
     timestep_s: float = 0.001,
+    mount: str = "free",
+    stand_height_m: float = 1.5,
 ) -> str:
     """The MJCF XML of ``vehicle`` (see the module docstring for names, frames, joint order).
 
     ``extra_masses``: point masses rigidly fixed on the frame, as :class:`PointMass` or
     ``(mass_kg, position_frd_m)`` pairs. The vehicle starts at the world origin, 1 m up; the plant
-    places it with ``reset``.
+    places it with ``reset``. ``mount="gimbal"``: on a gimbal test stand, its pivot (the body
+    origin) ``stand_height_m`` above the ground at north = east = 0.
     """
     if not 1e-5 <= timestep_s <= 0.01:
         raise ValueError(f"timestep_s must be within 1e-5..0.01 s, got {timestep_s}")
+    if mount not in MOUNTS:
+        raise ValueError(f"mount must be one of {', '.join(MOUNTS)}, got {mount!r}")
+    gimbal = mount == "gimbal"
+    if gimbal and not (math.isfinite(stand_height_m) and stand_height_m >= stand_clearance_m(vehicle)):
+        raise ValueError(f"stand_height_m = {stand_height_m!r}: the pivot must be at least "
+                         f"{stand_clearance_m(vehicle):.3f} m up (gear and straight arm clear of the ground)")
     body, rot, arm, gear = vehicle.body, vehicle.rotors, vehicle.arm, vehicle.landing_gear
     motor = MotorConstants.from_vehicle(vehicle)
     grip = gripper_geometry(vehicle)
@@ -196,8 +213,11 @@ def build_mjcf(
          rgba="0.45 0.5 0.45 1")
     _sub(world, "light", pos="0 0 5", dir="0 0 -1", directional="true")
 
-    veh = _sub(world, "body", name="vehicle", pos="0 0 1", sleep="never")
-    _sub(veh, "freejoint", name="vehicle_free")
+    veh = _sub(world, "body", name="vehicle", pos=(0.0, 0.0, stand_height_m if gimbal else 1.0), sleep="never")
+    if gimbal:
+        _sub(veh, "joint", name="vehicle_ball", type="ball", pos="0 0 0")
+    else:
+        _sub(veh, "freejoint", name="vehicle_free")
     ix, iy, iz = body.inertia_kg_m2
     _sub(veh, "inertial", pos="0 0 0", mass=body.mass_kg, diaginertia=(ix, iy, iz))
     _sub(veh, "geom", name="frame", type="box", size=[0.5 * s for s in body.size_m], rgba="0.2 0.2 0.25 1")
@@ -308,8 +328,9 @@ def build_mjcf(
         _sub(contact, "pair", geom1=g1, geom2=g2, condim="3", friction=(mu, mu, 0.005 * mu, 1e-4, 1e-4),
              solref=_SOLREF, solimp=_SOLIMP)
 
-    for name in colliders:
-        pair("ground", name, 1.0)
+    if not gimbal:
+        for name in colliders:
+            pair("ground", name, 1.0)
     if payload:
         for name in colliders:
             pair("payload", name, _GRIP_FRICTION if name.startswith(("jaw", "palm")) else 1.0)
@@ -360,8 +381,22 @@ def joint_indices(model: mujoco.MjModel, n_arm_joints: int) -> JointIndices:
     )
 
 
+def stand_clearance_m(vehicle: Vehicle) -> float:
+    """Lowest gimbal pivot height: the gear's and the straight-down arm's (with gripper) reach,
+    plus 5 cm (the stand leaves no contact with the floor)."""
+    arm = vehicle.arm
+    reach = arm.mount_frd_m[2] + sum(lk.length_m for lk in arm.links) + arm.gripper.length_m
+    return max(vehicle.landing_gear.height_m, reach) + 0.05
+
+
 def apply_body_drag(model: mujoco.MjModel, vehicle: Vehicle) -> None:
-    """Body drag as free-joint damping: linear DOFs ``-KDV·v`` (world), angular ``-KDW·ω`` (body)."""
+    """Body drag as free-joint damping: linear DOFs ``-KDV·v`` (world), angular ``-KDW·ω`` (body);
+    on the gimbal stand (ball joint ``vehicle_ball``) the angular part only."""
+    ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "vehicle_ball")
+    if ball >= 0:
+        adr = model.jnt_dofadr[ball]
+        model.dof_damping[adr:adr + 3] = vehicle.body.drag_angular_nm_per_rad_s
+        return
     adr = model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "vehicle_free")]
     model.dof_damping[adr:adr + 3] = vehicle.body.drag_linear_n_per_m_s
     model.dof_damping[adr + 3:adr + 6] = vehicle.body.drag_angular_nm_per_rad_s
@@ -374,10 +409,13 @@ def compile_model(
     extra_masses: Iterable[PointMass | tuple[float, Iterable[float]]] = (),
     timestep_s: float = 0.001,
     drag: bool = True,
+    mount: str = "free",
+    stand_height_m: float = 1.5,
 ) -> mujoco.MjModel:
     """``build_mjcf`` compiled, with the body drag applied (``drag=False`` leaves it out)."""
     model = mujoco.MjModel.from_xml_string(
-        build_mjcf(vehicle, payload=payload, extra_masses=extra_masses, timestep_s=timestep_s)
+        build_mjcf(vehicle, payload=payload, extra_masses=extra_masses, timestep_s=timestep_s,
+                   mount=mount, stand_height_m=stand_height_m)
     )
     if drag:
         apply_body_drag(model, vehicle)

@@ -2,7 +2,8 @@
 
 Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only this)::
 
-    plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=None)  # None = Disturbances()
+    plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=None,  # None = Disturbances()
+                  mount="free", stand_height_m=1.5)   # "gimbal": on a gimbal test stand
     plant.reset(position_ned_m=(0, 0, 0), yaw_rad=0.0, joint_rad=None)  # None = home pose
     plant.set_motor_commands(u, armed=True)     # (4,) normalized 0..1, PX4 order 0 FR 1 RL 2 FL 3 RR
     plant.set_servo_voltages(v)                 # (n_servos,) terminal volts, servo-ID order
@@ -57,6 +58,13 @@ wind force ``KDV·w`` (steady + Ornstein-Uhlenbeck gust, exact discretisation, s
 torques ``−ω × h − dh/dt`` (gyroscopic and spin-up reaction, ``h = −Jr·Σ sᵢωᵢ·ẑ_FRD``,
 ``dωᵢ/dt = (ω_cmd,i − ωᵢ)/τ``), both through ``xfrc_applied``; joint loads through ``qfrc_applied``; the grasp check (weld on when the jaws have closed on the payload with
 it between them, off when they open past it). Not modelled: blade flapping, ground effect, battery sag on thrust (the battery model is in ``sitl.sensors``).
+
+Gimbal test stand (``mount="gimbal"``, see ``sitl.physics.mjcf``): the body origin is pinned on
+a ball joint ``stand_height_m`` above the ground at north = east = 0, the attitude is free.
+``truth()`` reports the pivot as the position and zero velocity; ``reset`` places only the
+attitude and the joints (its north/east/down are the stand's, a different position is refused);
+the IMU at the pivot reads the stand's reaction to gravity (-g along NED down); the gear never
+touches the ground. Point masses off the pivot load it with their weight's torque.
 
 Truth timing: positions, velocities and attitude are at ``time_s``; the specific force and the
 angular acceleration come from the last step's dynamics (evaluated at ``time_s - timestep_s``,
@@ -140,9 +148,17 @@ class Plant:
         timestep_s: float = 0.001,
         seed: int = 0,
         disturbances: Disturbances | None = None,
+        mount: str = "free",
+        stand_height_m: float = 1.5,
     ) -> None:
         disturbances = Disturbances() if disturbances is None else disturbances
         self.vehicle = vehicle
+        self.mount = mount
+        self._gimbal = mount == "gimbal"
+        self.pivot_height_m = float(stand_height_m)
+        # vehicle coordinates: free joint (pos 3, quat 4 | lin 3, ang 3) or ball joint (quat 4 | ang 3)
+        self._q_att = 0 if self._gimbal else 3
+        self._v_ang = 0 if self._gimbal else 3
         self.disturbances = disturbances
         self._true = true_vehicle(vehicle, disturbances)
         n_links = len(vehicle.arm.links)
@@ -154,7 +170,7 @@ class Plant:
         self._point_masses = [(p.mass_kg, np.array(p.position_frd_m, dtype=float)) for p in slots]
         self._airframe_mass_kg = self._true.body.mass_kg
         self._airframe_inertia = np.array(self._true.body.inertia_kg_m2, dtype=float)
-        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s)
+        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s, mount=mount, stand_height_m=stand_height_m)
         self.model = mujoco.MjModel.from_xml_string(xml)
         apply_body_drag(self.model, self._true)
         self.data = mujoco.MjData(self.model)
@@ -269,9 +285,15 @@ class Plant:
         pos = np.asarray(position_ned_m, dtype=float)
         if pos.shape != (3,) or not np.all(np.isfinite(pos)):
             raise ValueError(f"reset: position_ned_m must be 3 finite numbers, got {position_ned_m!r}")
-        down = min(pos[2], -self._stand_height_m)
-        d.qpos[0:3] = ned_to_enu((pos[0], pos[1], down))
-        d.qpos[3:7] = quat_ned_frd_to_enu_flu(quat_from_yaw_ned(yaw_rad))
+        if self._gimbal:
+            if pos[0] != 0.0 or pos[1] != 0.0 or pos[2] not in (0.0, -self.pivot_height_m):
+                raise ValueError(f"reset: on the gimbal stand the vehicle is at (0, 0, {-self.pivot_height_m}) NED; "
+                                 f"position_ned_m {position_ned_m!r} is not reachable")
+        else:
+            down = min(pos[2], -self._stand_height_m)
+            d.qpos[0:3] = ned_to_enu((pos[0], pos[1], down))
+        a = self._q_att
+        d.qpos[a:a + 4] = quat_ned_frd_to_enu_flu(quat_from_yaw_ned(yaw_rad))
         q = np.array([lk.home_rad for lk in self.vehicle.arm.links]) if joint_rad is None else np.asarray(joint_rad, dtype=float)
         if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
             raise ValueError(f"reset: joint_rad needs {self.n_joints} finite values, got {joint_rad!r}")
@@ -561,7 +583,8 @@ class Plant:
                 h += s * w
                 hdot += s * ((k * sq(c) if c > 0.0 else 0.0) - w) * inv_tau
             hz, hzdot = self._jr * h, self._jr * hdot
-            _, _, _, wx, wy, _ = self._qvel[0:6].tolist()
+            va = self._v_ang
+            wx, wy, _ = self._qvel[va:va + 3].tolist()
             tx, ty, tz = -wy * hz, wx * hz, -hzdot
             r = self._xmat_vehicle.tolist()
             f[:] = (fe, fn, fu, r[0] * tx + r[1] * ty + r[2] * tz, r[3] * tx + r[4] * ty + r[5] * tz,
@@ -623,11 +646,18 @@ class Plant:
         qp = self._qpos.tolist()
         qv = self._qvel.tolist()
         sd = self._sensordata.tolist()
-        px, py, pz, qw, qx, qy, qz = qp[0:7]
-        vx, vy, vz, wx, wy, wz = qv[0:6]
+        if self._gimbal:
+            px, py, pz = 0.0, 0.0, self.pivot_height_m
+            qw, qx, qy, qz = qp[0:4]
+            vx = vy = vz = 0.0
+            wx, wy, wz = qv[0:3]
+            dwx, dwy, dwz = self._qacc[0:3].tolist()
+        else:
+            px, py, pz, qw, qx, qy, qz = qp[0:7]
+            vx, vy, vz, wx, wy, wz = qv[0:6]
+            dwx, dwy, dwz = self._qacc[3:6].tolist()
         aa = self._accel_adr
         ax, ay, az = sd[aa:aa + 3]
-        dwx, dwy, dwz = self._qacc[3:6].tolist()
         # attitude FLU->ENU to FRD->NED, the closed form of sitl.physics.frames.quat_enu_flu_to_ned_frd
         c0, c1, c2, c3 = -(qw + qz), -(qx + qy), qy - qx, qz - qw
         n = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3)
