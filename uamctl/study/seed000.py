@@ -262,7 +262,9 @@ class _Seed000:
                      caption=(f"Initial error {INITIAL_OFFSET_NED_M} m; convergence: the time after which all three "
                               f"axes stay within {ACCURACY} m (∞ = never); steady error: mean over the last "
                               f"{STEADY_WINDOW_S:.0f} s; saturation: {sat_meaning}. The paper's peaks are in its own "
-                              "(unstated) units on its 2-link model and gains."))
+                              "(unstated) units on its 2-link model and gains. "
+                              + ("Model-level τ_z includes the weight (≈ 21.7 N)." if level == "model" else
+                                 "m·a_cmd excludes gravity (the thrust conversion adds it).")))
 
     def _criteria(self, res: StudyResult) -> Table:
         rows = []
