@@ -12,7 +12,9 @@ from uamctl.config.schema import ConfigError
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", help="reproduce a source paper's experiment on our plant (report + JSON)")
-    p.add_argument("name", help="study name, or 'all' (see --list)")
+    from uamctl.study.registry import study_names
+
+    p.add_argument("name", help=f"study name, or 'all': {', '.join(study_names())}")
     p.add_argument("--out", type=Path, default=Path("out/study"), help="report directory (default out/study)")
     p.add_argument("--json", type=Path, help="write metrics JSON here (default OUT/results.json)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
