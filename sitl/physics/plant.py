@@ -3,7 +3,8 @@
 Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only this)::
 
     plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=None,  # None = Disturbances()
-                  mount="free", stand_height_m=1.5)   # "gimbal": on a gimbal test stand
+                  mount="free", stand_height_m=1.5,   # "gimbal": on a gimbal test stand
+                  stand_friction_nm=0.02)             # the stand's bearing friction
     plant.reset(position_ned_m=(0, 0, 0), yaw_rad=0.0, joint_rad=None)  # None = home pose
     plant.set_motor_commands(u, armed=True)     # (4,) normalized 0..1, PX4 order 0 FR 1 RL 2 FL 3 RR
     plant.set_servo_voltages(v)                 # (n_servos,) terminal volts, servo-ID order
@@ -150,6 +151,7 @@ class Plant:
         disturbances: Disturbances | None = None,
         mount: str = "free",
         stand_height_m: float = 1.5,
+        stand_friction_nm: float = 0.02,
     ) -> None:
         disturbances = Disturbances() if disturbances is None else disturbances
         self.vehicle = vehicle
@@ -170,7 +172,8 @@ class Plant:
         self._point_masses = [(p.mass_kg, np.array(p.position_frd_m, dtype=float)) for p in slots]
         self._airframe_mass_kg = self._true.body.mass_kg
         self._airframe_inertia = np.array(self._true.body.inertia_kg_m2, dtype=float)
-        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s, mount=mount, stand_height_m=stand_height_m)
+        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s, mount=mount, stand_height_m=stand_height_m,
+                         stand_friction_nm=stand_friction_nm)
         self.model = mujoco.MjModel.from_xml_string(xml)
         apply_body_drag(self.model, self._true)
         self.data = mujoco.MjData(self.model)
@@ -366,7 +369,7 @@ class Plant:
         span = 1.0 - idle
         ms = self._motor_scale_list
         out = []
-        for ui, msi in zip(self._u, ms):
+        for ui, msi in zip(self._u, ms, strict=True):
             v = (ui - idle) / span
             v = 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
             out.append(((1.0 - a) * v + a * v * v) * k * msi)
@@ -561,12 +564,8 @@ class Plant:
         wn, gn = self._wind_ned, self._gust_ned
         f = self._xfrc_vehicle
         # world NED -> MuJoCo ENU (sitl.physics.frames): (n, e, d) -> (e, n, -d)
-        wn0, wn1, wn2 = wn.tolist()
-        gn0, gn1, gn2 = gn.tolist()
-        fe, fn, fu = kdv * (wn1 + gn1), kdv * (wn0 + gn0), -kdv * (wn2 + gn2)
-        if self._jr <= 0.0:
-            f[0:3] = (fe, fn, fu)
-        else:
+        f[0:3] = (kdv * (wn[1] + gn[1]), kdv * (wn[0] + gn[0]), -kdv * (wn[2] + gn[2]))
+        if self._jr > 0.0:
             # Rotor angular momentum h = Jr·Σ sᵢωᵢ along FLU +z (s = +1: CCW seen from above). The
             # body feels -ω × h (gyroscopic) and -dh/dt (the reaction of spinning rotors up or down,
             # dωᵢ/dt from the lag: (ω_cmd - ω)/τ, the speed-domain form of the thrust lag).
@@ -587,8 +586,8 @@ class Plant:
             wx, wy, _ = self._qvel[va:va + 3].tolist()
             tx, ty, tz = -wy * hz, wx * hz, -hzdot
             r = self._xmat_vehicle.tolist()
-            f[:] = (fe, fn, fu, r[0] * tx + r[1] * ty + r[2] * tz, r[3] * tx + r[4] * ty + r[5] * tz,
-                    r[6] * tx + r[7] * ty + r[8] * tz)
+            f[3:6] = (r[0] * tx + r[1] * ty + r[2] * tz, r[3] * tx + r[4] * ty + r[5] * tz,
+                      r[6] * tx + r[7] * ty + r[8] * tz)
         if self._loads_dirty:
             self.data.qfrc_applied[self._joint_dof_for_servo] = self._joint_load
             self._loads_dirty = False

@@ -143,7 +143,7 @@ class ServoBus:
         qd = np.asarray(joint_vel_rad_s, dtype=float)
         if q.shape != (len(self.ids),) or qd.shape != q.shape:
             raise ValueError(f"voltages: need {len(self.ids)} joint angles and speeds, got {q.shape}, {qd.shape}")
-        return np.array([dev.step(qk, qdk, now_s) for dev, qk, qdk in zip(self._order, q.tolist(), qd.tolist())])
+        return np.array([dev.step(qk, qdk, now_s) for dev, qk, qdk in zip(self._order, q.tolist(), qd.tolist(), strict=True)])
 
     def advance_bench(self, now_s: float) -> None:
         """Integrate the bench plant up to ``now_s`` (no-op without one)."""
