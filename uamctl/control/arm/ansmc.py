@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamctl.config.schema import ConfigError, param
-from uamctl.control.arm.common import check_dt, errors
+from uamctl.control.arm.common import check_dt, errors, unit_sat
 from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
 from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
 from uamctl.model.arm_plant import ServoArm
@@ -79,7 +79,7 @@ class Ansmc:
             return cmd
         s = ed + g.lam * e
         m, h = self.arm.terms(q, qd)
-        w = g.k_linear * s + self._k * np.clip(s / g.boundary_layer, -1.0, 1.0)
+        w = g.k_linear * s + self._k * unit_sat(s / g.boundary_layer)
         with np.errstate(all="ignore"):
             u = m @ (np.asarray(reference.acceleration_rad_s2, dtype=float) + g.lam * ed + w) + h
         cmd = self._out.command(u, q)

@@ -12,6 +12,11 @@ def sig(x: FloatArray, a: float) -> FloatArray:
     return np.sign(x) * np.abs(x) ** a
 
 
+def unit_sat(x: FloatArray) -> FloatArray:
+    """sat(x) = x clamped to [−1, 1], elementwise (np.clip costs ~4x more on 3-vectors)."""
+    return np.minimum(np.maximum(x, -1.0), 1.0)
+
+
 def errors(state: JointState, reference: JointReference, n: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, bool]:
     """(q, q̇, e = q_d − q, ė = q̇_d − q̇, finite). Shapes are checked: a wrong one is our bug."""
     q = np.asarray(state.position_rad, dtype=float)

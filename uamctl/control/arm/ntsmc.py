@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamctl.config.schema import ConfigError, param
-from uamctl.control.arm.common import check_dt, errors, sig
+from uamctl.control.arm.common import check_dt, errors, sig, unit_sat
 from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
 from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
 from uamctl.model.arm_plant import ServoArm
@@ -73,7 +73,7 @@ class Ntsmc:
             s = e + sig(ed, self._r) / g.beta
             m, h = self.arm.terms(q, qd)
             v = np.asarray(reference.acceleration_rad_s2, dtype=float) + g.beta / self._r * sig(ed, 2.0 - self._r) \
-                + g.zeta * np.clip(s / g.boundary_layer, -1.0, 1.0)
+                + g.zeta * unit_sat(s / g.boundary_layer)
             u = m @ v + h
         cmd = self._out.command(u, q)
         self._updates += 1

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamctl.config.schema import ConfigError, param
-from uamctl.control.arm.common import check_dt, errors
+from uamctl.control.arm.common import check_dt, errors, unit_sat
 from uamctl.control.arm.output import ServoOutput, ServoOutputOptions
 from uamctl.control.arm.types import JointCommand, JointLawStatus, JointReference, JointState
 from uamctl.model.arm_plant import ServoArm
@@ -61,7 +61,7 @@ class Smc:
         with np.errstate(all="ignore"):
             s = ed + self._c * e
             phi = self.gains.boundary_layer
-            u = self._tau0 * (np.clip(s / phi, -1.0, 1.0) if phi > 0.0 else np.sign(s))
+            u = self._tau0 * (unit_sat(s / phi) if phi > 0.0 else np.sign(s))
         cmd = self._out.command(u, q)
         self._updates += 1
         self._saturated_steps += int(cmd.saturated.any())
