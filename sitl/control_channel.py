@@ -120,6 +120,8 @@ class SimControl:
             "time_s": self.sim.time_s, "nav_state": int(st.nav_state), "armed": st.armed,
             "landed_state": int(st.landed_state),
             "position_ned_m": [float(v) for v in t.position_ned_m] if t is not None else None,
+            "payload_attached": bool(t.payload_attached) if t is not None else None,
+            "payload_position_ned_m": [float(v) for v in t.payload_position_ned_m] if t is not None else None,
         }
 
     # ------------------------------------------------------------------ textual forms

@@ -344,6 +344,10 @@ class SitlOptions:
     faults: tuple[str, ...] = param((), doc="fault specs (see sitl.control_channel), applied at start or at their @time")
     signing_key_path: str | None = param(None, doc="MAVLink 2 signing key file (32 bytes, or PX4's 40-byte layout)")
     unix_time_at_boot_s: float | None = param(None, unit="s", doc="wall-clock time of SITL t=0 (signing timestamps); None = now")
+    mount: str = param("free", choices=("free", "gimbal"),
+                       doc="free flight, or a gimbal test stand: body origin pinned, attitude free (sitl.physics.mjcf)")
+    stand_height_m: float = param(1.5, unit="m", lo=0.3, hi=10.0, doc="height of the gimbal stand's pivot above the ground")
+    stand_friction_nm: float = param(0.02, unit="N*m", lo=0.0, hi=1.0, doc="Coulomb friction of the gimbal stand's bearings, per axis")
 
 
 @dataclass(slots=True)
@@ -402,7 +406,9 @@ def build_sitl(options: SitlOptions, *, sensors: SensorsLike | None = None, stac
     key = load_signing_key(options.signing_key_path) if options.signing_key_path else None
     wn, we, wd = options.wind_ned_m_s
     disturbances = Disturbances(wind_ned_m_s=(float(wn), float(we), float(wd)), gust_sigma_m_s=options.gust_sigma_m_s)
-    plant = Plant(vehicle, timestep_s=options.physics_dt_s, seed=options.seed, disturbances=disturbances)
+    plant = Plant(vehicle, timestep_s=options.physics_dt_s, seed=options.seed, disturbances=disturbances,
+                  mount=options.mount, stand_height_m=options.stand_height_m,
+                  stand_friction_nm=options.stand_friction_nm)
     sensors = sensors if sensors is not None else make_sensors(vehicle, params, options.seed)
     stack = stack if stack is not None else make_stack(vehicle, params)
     tel = VehicleTelemetry(battery_cells=vehicle.battery.cells, battery_capacity_mah=vehicle.battery.capacity_mah)

@@ -59,6 +59,8 @@ What is in the model (names are part of the interface; ``Plant`` and tests look 
   attitude is free. The vehicle's ground contact pairs are left out (a stand keeps the gear off
   the floor, and the arm cannot reach it from a pivot higher than the arm is long; checked).
   Its 3 DOFs carry the angular drag ``-KDW·ω`` (body frame); there is no linear drag to model.
+  The stand's bearing friction is a Coulomb ``frictionloss`` of ``stand_friction_nm`` on each
+  DOF (a frictionless pivot would let the vehicle hang-swing for minutes before a flight).
 
 Generalized coordinates (MuJoCo order, stable):
 
@@ -177,6 +179,7 @@ def build_mjcf(
     timestep_s: float = 0.001,
     mount: str = "free",
     stand_height_m: float = 1.5,
+    stand_friction_nm: float = 0.02,
 ) -> str:
     """The MJCF XML of ``vehicle`` (see the module docstring for names, frames, joint order).
 
@@ -215,7 +218,9 @@ def build_mjcf(
 
     veh = _sub(world, "body", name="vehicle", pos=(0.0, 0.0, stand_height_m if gimbal else 1.0), sleep="never")
     if gimbal:
-        _sub(veh, "joint", name="vehicle_ball", type="ball", pos="0 0 0")
+        if not (math.isfinite(stand_friction_nm) and 0.0 <= stand_friction_nm <= 1.0):
+            raise ValueError(f"stand_friction_nm must be within 0..1 N·m, got {stand_friction_nm!r}")
+        _sub(veh, "joint", name="vehicle_ball", type="ball", pos="0 0 0", frictionloss=stand_friction_nm)
     else:
         _sub(veh, "freejoint", name="vehicle_free")
     ix, iy, iz = body.inertia_kg_m2
@@ -411,11 +416,12 @@ def compile_model(
     drag: bool = True,
     mount: str = "free",
     stand_height_m: float = 1.5,
+    stand_friction_nm: float = 0.02,
 ) -> mujoco.MjModel:
     """``build_mjcf`` compiled, with the body drag applied (``drag=False`` leaves it out)."""
     model = mujoco.MjModel.from_xml_string(
         build_mjcf(vehicle, payload=payload, extra_masses=extra_masses, timestep_s=timestep_s,
-                   mount=mount, stand_height_m=stand_height_m)
+                   mount=mount, stand_height_m=stand_height_m, stand_friction_nm=stand_friction_nm)
     )
     if drag:
         apply_body_drag(model, vehicle)

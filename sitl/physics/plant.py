@@ -3,7 +3,8 @@
 Public API (stable; the SITL runner ``sitl/simulator.py`` and tests use only this)::
 
     plant = Plant(vehicle, *, timestep_s=0.001, seed=0, disturbances=None,  # None = Disturbances()
-                  mount="free", stand_height_m=1.5)   # "gimbal": on a gimbal test stand
+                  mount="free", stand_height_m=1.5,   # "gimbal": on a gimbal test stand
+                  stand_friction_nm=0.02)             # the stand's bearing friction
     plant.reset(position_ned_m=(0, 0, 0), yaw_rad=0.0, joint_rad=None)  # None = home pose
     plant.set_motor_commands(u, armed=True)     # (4,) normalized 0..1, PX4 order 0 FR 1 RL 2 FL 3 RR
     plant.set_servo_voltages(v)                 # (n_servos,) terminal volts, servo-ID order
@@ -150,6 +151,7 @@ class Plant:
         disturbances: Disturbances | None = None,
         mount: str = "free",
         stand_height_m: float = 1.5,
+        stand_friction_nm: float = 0.02,
     ) -> None:
         disturbances = Disturbances() if disturbances is None else disturbances
         self.vehicle = vehicle
@@ -170,7 +172,8 @@ class Plant:
         self._point_masses = [(p.mass_kg, np.array(p.position_frd_m, dtype=float)) for p in slots]
         self._airframe_mass_kg = self._true.body.mass_kg
         self._airframe_inertia = np.array(self._true.body.inertia_kg_m2, dtype=float)
-        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s, mount=mount, stand_height_m=stand_height_m)
+        xml = build_mjcf(self._true, payload=True, timestep_s=timestep_s, mount=mount, stand_height_m=stand_height_m,
+                         stand_friction_nm=stand_friction_nm)
         self.model = mujoco.MjModel.from_xml_string(xml)
         apply_body_drag(self.model, self._true)
         self.data = mujoco.MjData(self.model)

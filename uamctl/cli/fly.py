@@ -12,7 +12,11 @@ from pathlib import Path
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fly", help="fly a mission in OFFBOARD mode (take off, mission, land, disarm)")
     p.add_argument("--connect", metavar="URI", help="serial:///dev/ttyAMA0:921600 | udpin://0.0.0.0:14540 | udpout://HOST:PORT")
-    p.add_argument("--mission", required=True, metavar="NAME|FILE", help="hover, square, spiral, pick-and-place, or a waypoint .csv")
+    p.add_argument("--mission", required=True, metavar="NAME|FILE",
+                   help="hover, square, spiral, pick-and-place, a waypoint .csv, or (on a test stand) attitude[:W[:N]]")
+    p.add_argument("--stand", choices=("gimbal",),
+                   help="declare that the vehicle is on a gimbal test stand (CoM pinned, attitude free): "
+                        "required by --mission attitude (seed 001's sinusoids), refused by the others")
     p.add_argument("--config", metavar="FILE", help="flight config TOML (default: the built-in one)")
     p.add_argument("--servo-port", metavar="PATH", help="Dynamixel bus of the arm")
     p.add_argument("--log-dir", metavar="DIR", help="write the flight's records here")
@@ -43,8 +47,18 @@ def run(args: argparse.Namespace) -> int:
         from uamctl.config.schema import ConfigError
 
         raise ConfigError("arm.joint_mode = \"pwm\": the PWM arm-law loop is not available in uamctl fly yet; use \"position\"")
-    mission = make_mission(args.mission, config)
-    controller = make_controller(config)
+    from uamctl.flight.missions import is_attitude_mission
+
+    if is_attitude_mission(args.mission) or args.stand:
+        from uamctl.flight.stand import STAND_WARNING, stand_flight
+        from uamctl.model.vehicle import load_vehicle as _load_vehicle
+
+        mission, controller, config = stand_flight(args.mission, args.stand, config,
+                                                   _load_vehicle(config.vehicle_file or None))
+        print(f"uamctl fly: {STAND_WARNING}", file=sys.stderr, flush=True)
+    else:
+        mission = make_mission(args.mission, config)
+        controller = make_controller(config)
     buffered = BufferedSink()
     sink = buffered
     if args.log_dir:

@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--physics-dt", type=float, default=0.001, choices=(0.001, 0.0005), metavar="S", help="physics step: 0.001 (default) or 0.0005")
     p.add_argument("--control-port", type=int, default=0, metavar="PORT", help="JSON control channel UDP port on 127.0.0.1 (default: any free port)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (32 bytes or PX4's 40-byte layout)")
+    p.add_argument("--stand", choices=("gimbal",), metavar="gimbal",
+                   help="simulate a gimbal test stand: the body origin pinned, the attitude free (attitude experiments)")
+    p.add_argument("--stand-height", type=float, default=1.5, metavar="M", help="pivot height of the --stand above the ground (default 1.5)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of SITL time")
     p.set_defaults(func=run)
 
@@ -78,6 +81,8 @@ def options_from_args(args: argparse.Namespace):
     if args.serial_baud not in STANDARD_BAUDS:
         raise UsageError(f"--serial-baud must be one of {', '.join(map(str, STANDARD_BAUDS))}, got {args.serial_baud}")
     wind, gust = _wind(args.wind)
+    if not (math.isfinite(args.stand_height) and 0.3 <= args.stand_height <= 10.0):
+        raise UsageError(f"--stand-height must be within 0.3..10 m, got {args.stand_height}")
     return SitlOptions(
         vehicle_path=args.vehicle, params_path=args.params,
         api_port=_port("--api-port", args.api_port), api_local_port=_port("--api-local-port", args.api_local_port, True),
@@ -85,6 +90,7 @@ def options_from_args(args: argparse.Namespace):
         udp=not args.no_udp, serial_pty=args.serial_pty, serial_baud=args.serial_baud, servo_pty=args.servo_pty,
         seed=args.seed, physics_dt_s=args.physics_dt, wind_ned_m_s=wind, gust_sigma_m_s=gust,
         faults=tuple(args.fault), signing_key_path=args.signing_key,
+        mount=args.stand or "free", stand_height_m=args.stand_height,
     )
 
 
@@ -117,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
     sim = runtime.sim
     print(f"uamctl sitl: PX4 SITL emulation, sysid {int(runtime.params.get('MAV_SYS_ID'))}, "
           f"speed x{args.speed:g}, physics {1 / options.physics_dt_s:.0f} Hz, seed {options.seed}")
+    if options.mount == "gimbal":
+        print(f"  mount: gimbal test stand, pivot {options.stand_height_m:g} m up (position pinned, attitude free)")
     for line in runtime.describe():
         print(f"  {line}")
     print(f"  control: json udp {channel.address[0]}:{channel.address[1]}")

@@ -223,4 +223,81 @@ class Takeoff:
         return self._m.reference(t_s, origin_ned_m)
 
 
-MISSION_NAMES = ("hover", "square", "spiral", "pick-and-place")
+STANDS = ("gimbal",)
+STAND_REQUIRED = (
+    "seed 001's attitude sinusoids hold up to 10 deg of roll and pitch for tens of seconds; in free "
+    "flight that accelerates the vehicle at g*tan(10 deg) = 1.7 m/s^2 and out of any geofence. Fly it only "
+    "with the vehicle on a gimbal test stand (CoM pinned, attitude free) and declare the stand with "
+    "--stand gimbal (the vehicle cannot tell that it is on one)"
+)
+
+
+@dataclass(frozen=True, slots=True)
+class StandAttitudeReference(PositionReference):
+    """A position hold (the stand's pivot) carrying an attitude reference as Euler angles
+    (roll, pitch, yaw offset from the heading at the start, rad) with their exact derivatives."""
+
+    euler_rad: Vec3 = (0.0, 0.0, 0.0)
+    euler_rate_rad_s: Vec3 = (0.0, 0.0, 0.0)
+    euler_acceleration_rad_s2: Vec3 = (0.0, 0.0, 0.0)
+
+
+class AttitudeSinusoidMission:
+    """Seed 001's attitude experiment (control-spec §3.1) on a gimbal test stand:
+    ``φ_d = A_φ sin(ωt)``, ``θ_d = −A_θ sin(ωt)``, ``ψ_d = −A_ψ cos(ωt)`` (seed: 10°, 10°, 7.5°,
+    ω = 0.08 rad/s), ψ relative to the heading at the start; thrust held at hover by the stand
+    controller (``uamctl.flight.stand``). ``duration_s`` is ``periods`` full periods.
+
+    ψ_d(0) = −A_ψ: the reference starts with a yaw step of 7.5°, as the paper's does.
+    Constructing it without ``stand="gimbal"`` raises :class:`ConfigError` (see ``STAND_REQUIRED``).
+    """
+
+    requires_stand = True
+
+    def __init__(self, *, stand: str | None, frequency_rad_s: float = 0.08, periods: float = 1.0,
+                 roll_amplitude_deg: float = 10.0, pitch_amplitude_deg: float = 10.0,
+                 yaw_amplitude_deg: float = 7.5) -> None:
+        from uamctl.references.attitude_sinusoid import AttitudeSinusoid, AttitudeSinusoidParams
+
+        if stand not in STANDS:
+            raise ConfigError(f"mission attitude: refused: {STAND_REQUIRED}")
+        if not (math.isfinite(frequency_rad_s) and 0.01 <= frequency_rad_s <= 5.0):
+            raise ConfigError(f"mission attitude: frequency {frequency_rad_s!r} rad/s outside 0.01..5")
+        if not (math.isfinite(periods) and 0.25 <= periods <= 100.0):
+            raise ConfigError(f"mission attitude: periods {periods!r} outside 0.25..100")
+        self.name = "attitude"
+        self.stand = stand
+        self.absolute_xy = False
+        self.sinusoid = AttitudeSinusoid(AttitudeSinusoidParams(
+            roll_amplitude_deg=roll_amplitude_deg, pitch_amplitude_deg=pitch_amplitude_deg,
+            yaw_amplitude_deg=yaw_amplitude_deg, frequency_rad_s=frequency_rad_s))
+        self.duration_s = periods * 2.0 * math.pi / frequency_rad_s
+
+    def reference(self, t_s: float, origin_ned_m: Vec3) -> StandAttitudeReference:
+        th, dth, ddth = self.sinusoid.euler(min(max(t_s, 0.0), self.duration_s))
+        return StandAttitudeReference(origin_ned_m, euler_rad=th, euler_rate_rad_s=dth,  # type: ignore[arg-type]
+                                      euler_acceleration_rad_s2=ddth)
+
+    def arm_target(self, t_s: float) -> ArmTarget:
+        return ArmTarget()
+
+
+def attitude_mission(name: str, stand: str | None) -> AttitudeSinusoidMission:
+    """``attitude`` (seed 001 as published: ω = 0.08 rad/s, one 78.5 s period) or
+    ``attitude:W[:N]`` (ω = W rad/s, N periods: time-compressed runs). Needs ``stand="gimbal"``."""
+    head, *rest = name.split(":")
+    if head not in ("attitude", "attitude-sinusoids") or len(rest) > 2:
+        raise ConfigError(f"--mission {name!r}: expected attitude or attitude:W[:N] (W rad/s, N periods)")
+    try:
+        vals = [float(x) for x in rest]
+    except ValueError:
+        raise ConfigError(f"--mission {name!r}: W and N must be numbers") from None
+    return AttitudeSinusoidMission(stand=stand, frequency_rad_s=vals[0] if vals else 0.08,
+                                   periods=vals[1] if len(vals) > 1 else 1.0)
+
+
+def is_attitude_mission(name: str) -> bool:
+    return name.split(":")[0] in ("attitude", "attitude-sinusoids")
+
+
+MISSION_NAMES = ("hover", "square", "spiral", "pick-and-place", "attitude")

@@ -30,6 +30,9 @@ def make_mission(name_or_file: str, config: FlightConfig):  # noqa: ANN201
         return missions.SpiralMission(alt)
     if name_or_file == "pick-and-place":
         return pick_and_place_mission(config)
+    if missions.is_attitude_mission(name_or_file):
+        # a test-stand mission: only uamctl.flight.stand.stand_flight, with the stand declared
+        raise ConfigError(f"--mission {name_or_file}: refused: {missions.STAND_REQUIRED}")
     if Path(name_or_file).suffix.lower() == ".csv":
         return missions.waypoint_file(name_or_file)
     raise ConfigError(f"--mission {name_or_file!r}: not one of {', '.join(missions.MISSION_NAMES)} and not a .csv waypoint file")

@@ -77,9 +77,9 @@ def test_com_pinned_while_the_body_rotates(vehicle) -> None:  # noqa: ANN001
 
 
 def test_free_rotation_conserves_angular_momentum(vehicle) -> None:  # noqa: ANN001
-    """No gravity, no drag, motors off: the pivot exerts no torque, so the angular momentum of the
-    whole tree about the pivot (MuJoCo's mass matrix times qvel) is conserved while it tumbles."""
-    plant = Plant(vehicle, mount="gimbal")
+    """No gravity, no drag, no bearing friction, motors off: the pivot exerts no torque, so the
+    angular momentum of the whole tree about the pivot is conserved while it tumbles."""
+    plant = Plant(vehicle, mount="gimbal", stand_friction_nm=0.0)
     m, d = plant.model, plant.data
     m.opt.gravity[:] = 0.0
     m.dof_damping[:] = 0.0
@@ -109,7 +109,7 @@ def test_rest_with_the_seed001_mass_puts_the_com_under_the_pivot(vehicle) -> Non
     subtree CoM, incl. the 130 g mass on the rear-left arm) is straight below the pivot; the
     accelerometer at the pivot reads the stand's reaction, 1 g up."""
     dist = Disturbances(point_masses=(mass_at_rotor(vehicle, 1, 0.13),))
-    plant = Plant(vehicle, mount="gimbal", disturbances=dist)
+    plant = Plant(vehicle, mount="gimbal", disturbances=dist, stand_friction_nm=0.0)
     m, d = plant.model, plant.data
     # the equilibrium does not depend on damping: near-critical damping of the ball's DOFs rings
     # the pendulum (~5 rad/s) down in seconds instead of a minute
@@ -130,3 +130,27 @@ def test_rest_with_the_seed001_mass_puts_the_com_under_the_pivot(vehicle) -> Non
     mujoco.mju_quat2Mat(r, t.q_wxyz)
     f_ned = r.reshape(3, 3) @ t.specific_force_frd_m_s2
     assert np.allclose(f_ned, [0.0, 0.0, -9.80665], atol=0.02)
+
+
+def test_bearing_friction_brings_the_hanging_vehicle_to_rest(vehicle) -> None:  # noqa: ANN001
+    """Coulomb friction on the pivot (default 0.02 N·m): released level with the 130 g mass, the
+    vehicle swings and stops within a few seconds, its CoM within the friction's dead band
+    (√3·f / (m g) horizontally) of straight below the pivot; frictionless it still swings."""
+    dist = Disturbances(point_masses=(mass_at_rotor(vehicle, 1, 0.13),))
+    stopped = []
+    for friction in (0.02, 0.0):
+        plant = Plant(vehicle, mount="gimbal", disturbances=dist, stand_friction_nm=friction)
+        # the arm held in its pose (heavy joint damping standing in for powered servos): a limp arm
+        # unfolds under gravity over ~20 s and would move the vehicle by itself
+        plant.model.dof_damping[plant._jv_arm] = 1e3
+        plant.advance(8000)
+        stopped.append(float(np.max(np.abs(plant.data.qvel[0:3]))))
+        if friction > 0.0:
+            m, d = plant.model, plant.data
+            mujoco.mj_forward(m, d)
+            b = plant._b_vehicle
+            off = d.subtree_com[b] - d.xpos[b]
+            band = friction / (float(m.body_subtreemass[b]) * 9.80665)
+            # per-axis friction ≤ f on each of the 3 body axes: the held torque is ≤ √3·f
+            assert math.hypot(off[0], off[1]) < math.sqrt(3.0) * band
+    assert stopped[0] < 1e-3 and stopped[1] > 1e-2, stopped

@@ -1,0 +1,161 @@
+"""Seed 001's attitude experiment on a simulated gimbal test stand, end to end.
+
+The real flight core + the stand controller (IOHTC → rate command → SET_ATTITUDE_TARGET) against
+the real SITL (PX4 emulation, MuJoCo plant on ``mount="gimbal"``) in lockstep, with the 130 g mass
+at the tip of the rear-left arm. The references are seed 001's exactly (ω = 0.08 rad/s, one
+full 78.5 s period; no time compression: the lockstep run is ~6x faster than real time).
+Tracking is scored against the physics' truth with ``uamctl.analysis.metrics``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sitl_harness import build_lockstep
+
+from sitl.physics.disturbances import mass_at_rotor
+from uamctl.analysis.metrics import iadu, ise, rms
+from uamctl.app_config import FlightConfig
+from uamctl.cli.main import main
+from uamctl.config.schema import ConfigError
+from uamctl.flight.core import FlightCore
+from uamctl.flight.manager import State
+from uamctl.flight.missions import attitude_mission
+from uamctl.flight.report import make_mission
+from uamctl.flight.stand import StandAttitudeController, stand_flight
+from uamctl.model.vehicle import load_vehicle
+
+# measured (seed 1, IOHTC defaults): RMS after 3 s roll 0.69°, pitch 0.64°, yaw 0.31°; max 2.05°
+RMS_BOUND_DEG = 1.0
+MAX_BOUND_DEG = 3.0
+SETTLE_S = 3.0   # ψ_d(0) = −7.5°: the reference itself starts with a yaw step
+PARAMS = Path(__file__).resolve().parents[2] / "firmware_params" / "uam_s500_xl430.params"
+
+
+def _euler_deg(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q.T
+    return np.degrees(np.stack([
+        np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+        np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0)),
+        np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
+    ], axis=1))
+
+
+# ------------------------------------------------------------------ refusal without the stand
+
+def test_attitude_mission_refused_without_the_stand() -> None:
+    with pytest.raises(ConfigError, match=r"gimbal test stand.*--stand gimbal"):
+        attitude_mission("attitude", None)
+    with pytest.raises(ConfigError, match="refused"):
+        make_mission("attitude", FlightConfig())
+    with pytest.raises(ConfigError, match="refused"):
+        StandAttitudeController("iohtc", load_vehicle(None), stand=None)
+    with pytest.raises(ConfigError, match="only the attitude mission"):
+        stand_flight("square", "gimbal", FlightConfig(), load_vehicle(None))
+    with pytest.raises(ConfigError, match="must be numbers"):
+        attitude_mission("attitude:fast", "gimbal")
+    with pytest.raises(ConfigError, match="attitude or attitude:W"):
+        attitude_mission("attitude:1:2:3", "gimbal")
+    with pytest.raises(ConfigError, match="frequency"):
+        attitude_mission("attitude:50", "gimbal")
+    m = attitude_mission("attitude", "gimbal")
+    assert m.duration_s == pytest.approx(2 * math.pi / 0.08)
+
+
+def test_cli_fly_refuses_attitude_without_stand_flag(capsys) -> None:  # noqa: ANN001
+    rc = main(["fly", "--mission", "attitude", "--connect", "udpin://127.0.0.1:0"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "refused" in err and "--stand gimbal" in err and "1.7 m/s^2" in err
+    rc = main(["fly", "--mission", "hover", "--stand", "gimbal", "--connect", "udpin://127.0.0.1:0"])
+    assert rc == 2 and "only the attitude mission" in capsys.readouterr().err
+
+
+def test_cli_sitl_stand_option() -> None:
+    from uamctl.cli.main import build_parser
+    from uamctl.cli.sitl import UsageError, options_from_args
+
+    args = build_parser().parse_args(["sitl", "--stand", "gimbal", "--stand-height", "2.0", "--no-udp"])
+    opts = options_from_args(args)
+    assert (opts.mount, opts.stand_height_m) == ("gimbal", 2.0)
+    assert options_from_args(build_parser().parse_args(["sitl", "--no-udp"])).mount == "free"
+    with pytest.raises(UsageError, match="--stand-height"):
+        options_from_args(build_parser().parse_args(["sitl", "--stand", "gimbal", "--stand-height", "0.1"]))
+
+
+# ------------------------------------------------------------------ the experiment
+
+@pytest.mark.slow
+def test_seed001_sinusoids_iohtc_on_gimbal_stand_with_130g_rear_left_mass() -> None:
+    vehicle = load_vehicle(None)
+    # PX4 booted with the project's params (THR_MDL_FAC = the vehicle's thrust curve): on the stand
+    # the hover thrust cannot be learned, so the thrust model must be right
+    runtime, link = build_lockstep(seed=1, mount="gimbal", stand_height_m=1.5, params_path=str(PARAMS))
+    sim = runtime.sim
+    pm = mass_at_rotor(vehicle, 1, 0.13)
+    sim.plant.set_point_mass(0, pm.mass_kg, pm.position_frd_m)
+    # the arm's servos hold their (stowed) pose, as `uamctl fly --servo-port` leaves them; a limp
+    # arm lets the vehicle hang past the 35° tilt limit with the 130 g mass before take-off
+    for i in range(sim.plant.n_servos):
+        assert sim.servo_bus.device_for_joint(i).write(64, b"\x01", 0.0) == 0   # Torque Enable
+    mission, controller, cfg = stand_flight("attitude", "gimbal", FlightConfig(), vehicle)
+    assert cfg.control.attitude_law == "iohtc"
+    core = FlightCore(cfg, mission, controller, 0.0)
+
+    dt = 1.0 / 250.0
+    t_mis, q_true, q_ref, rates, thrust_n, pos = [], [], [], [], [], []
+    k = 0
+    while not core.manager.terminal and k * dt < mission.duration_s + 40.0:
+        k += 1
+        t = k * dt
+        sim.step_until(t)
+        frames, link.from_sitl = link.from_sitl, []
+        for f in frames:
+            core.receive_data(f, t)
+        if t >= core.next_deadline():
+            core.handle_timer(t)
+        core.tick(t)
+        link.to_sitl.extend(core.data_to_send())
+        tr = sim.truth
+        pos.append(np.array(tr.position_ned_m))
+        if core.manager.state is State.MISSION and controller.last_reference is not None:
+            t_mis.append(t - core.phase_start_s)
+            q_true.append(np.array(tr.q_wxyz))
+            q_ref.append(np.array(controller.last_reference.q_wxyz))
+            rates.append(core.last_setpoint.rates_frd_rad_s)
+            thrust_n.append(float(np.sum(tr.rotor_thrust_n)))
+    assert core.manager.success, (core.manager.failure, core.events_seen)
+    assert [h.target for h in core.manager.history][-4:] == [State.TAKEOFF, State.MISSION, State.LANDING, State.DONE]
+    assert not sim.stack.status().armed
+
+    # the CoM stayed on the pivot the whole flight (truth and MuJoCo's own body position)
+    assert np.max(np.abs(np.array(pos) - [0.0, 0.0, -1.5])) == 0.0
+    assert np.allclose(sim.plant.data.xpos[sim.plant._b_vehicle], [0.0, 0.0, 1.5], atol=1e-9)
+
+    t = np.array(t_mis)
+    assert t[-1] > 0.99 * mission.duration_s
+    e = _euler_deg(np.array(q_true)) - _euler_deg(np.array(q_ref))
+    e[:, 2] = (e[:, 2] + 180.0) % 360.0 - 180.0
+    sel = t >= SETTLE_S
+    r = rms(e[sel])
+    ise_deg2_s = ise(t, e)
+    iadu_rad_s = iadu(t, np.array(rates))
+    print(f"seed 001 on the gimbal stand, IOHTC, 130 g rear-left: RMS after {SETTLE_S} s (roll, pitch, yaw) "
+          f"{np.round(r, 3)} deg, max {np.round(np.max(np.abs(e[sel]), axis=0), 3)} deg; "
+          f"ISE {np.round(ise_deg2_s, 2)} deg^2*s; IADU of the rate command {np.round(iadu_rad_s, 3)} rad/s")
+    assert np.all(r < RMS_BOUND_DEG), r
+    assert np.all(np.max(np.abs(e[sel]), axis=0) < MAX_BOUND_DEG)
+    assert np.all(np.isfinite(iadu_rad_s)) and np.all(iadu_rad_s > 0.0)
+    # it flew the sinusoids (not a level hold): the truth reaches the 10° / 10° / 7.5° peaks
+    eu = _euler_deg(np.array(q_true))
+    assert eu[:, 0].max() > 9.0 and eu[:, 1].min() < -9.0 and eu[:, 2].max() - eu[:, 2].min() > 14.0
+    # thrust held at hover: the rotors carry the vehicle file's mass (the 130 g is not known to it)
+    mean_thrust = float(np.mean(thrust_n))
+    assert mean_thrust == pytest.approx(vehicle.total_mass_kg * 9.80665, rel=0.03)
+    # the control channel reports the payload (on its pedestal, not attached)
+    st = runtime.control.status()
+    assert st["payload_attached"] is False
+    assert st["payload_position_ned_m"][0] == pytest.approx(vehicle.payload.position_ned_m[0], abs=0.01)

@@ -1,0 +1,130 @@
+"""The attitude controller for test-stand missions (seed 001's sinusoids on a gimbal stand).
+
+On a gimbal stand the body origin is pinned and only the attitude moves, so there is no position
+loop: the collective thrust is held at hover (the vehicle's mass through the thrust curve, the
+rotors at their flight operating point) and the mission's attitude reference goes through the
+same attitude law (IOHTC by default) and body-rate conversion as in flight
+(``uamctl.control.rate_command``) → SET_ATTITUDE_TARGET body rates + thrust.
+
+It is a :class:`~uamctl.flight.control.LawController` whose position loop is not used: the same
+attitude law, rate converter, safety glue, statistics and arm-CoM gravity-torque feed-forward.
+Hover thrust is not learned on the stand (the stand carries the weight: the vertical
+acceleration says nothing about the thrust): it is the vehicle file's mass through its thrust
+curve, so PX4's ``THR_MDL_FAC`` must match that curve (``firmware_params/`` sets it; with PX4's
+default 0 the rotors give ~68 % of the weight at this command — harmless on a stand, but not
+the flight operating point).
+
+Outside the mission (the spin-up "take-off" and any hold) the reference is level at the heading
+captured at the first update after ``reset()``; in the mission the reference's yaw is relative to
+that heading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from uamctl.app_config import FlightConfig
+from uamctl.config.schema import ConfigError
+from uamctl.control.types import AttitudeReference, AttitudeState, PositionReference
+from uamctl.estimation.fusion import FusedState
+from uamctl.flight.control import LawController, Setpoint, yaw_of
+from uamctl.flight.missions import (
+    STAND_REQUIRED,
+    STANDS,
+    AttitudeSinusoidMission,
+    StandAttitudeReference,
+    attitude_mission,
+    is_attitude_mission,
+)
+
+
+class StandAttitudeController(LawController):
+    kind = "rates"
+
+    def __init__(self, attitude_law: str, vehicle: object, *, stand: str | None, gains_file: str = "",
+                 thrust_max_norm: float = 0.9) -> None:
+        if stand not in STANDS:
+            raise ConfigError(f"stand attitude controller: refused: {STAND_REQUIRED}")
+        super().__init__("pid", attitude_law, vehicle, gains_file=gains_file, thrust_max_norm=thrust_max_norm)
+        self.stand = stand
+        self.hover_thrust_norm = min(max(self.curve.hover_thrust_norm(self.mass_kg), 0.05), thrust_max_norm)
+        self.heading_rad: float | None = None
+        self.last_reference: AttitudeReference | None = None
+
+    def reset(self) -> None:
+        super().reset()
+        self.heading_rad = None
+
+    def set_in_air(self, in_air: bool) -> None:
+        # no hover-thrust learning on the stand (see the module docstring)
+        self.in_air = False
+
+    def set_carried_mass(self, extra_kg: float) -> None:
+        super().set_carried_mass(extra_kg)
+        self.hover_thrust_norm = min(max(self.curve.hover_thrust_norm(self.mass_kg), 0.05),
+                                     self.conversion.thrust_max_norm)
+
+    def attitude_reference(self, ref: PositionReference) -> AttitudeReference:
+        """The mission's Euler reference (yaw relative to the captured heading), or level."""
+        psi0 = self.heading_rad or 0.0
+        if isinstance(ref, StandAttitudeReference):
+            phi, theta, psi = ref.euler_rad
+            return AttitudeReference.from_euler((phi, theta, psi + psi0), ref.euler_rate_rad_s,
+                                                ref.euler_acceleration_rad_s2)
+        return AttitudeReference.from_euler((0.0, 0.0, psi0))
+
+    def update(self, state: FusedState, ref: PositionReference, dt_s: float) -> Setpoint:
+        q = tuple(state.q_wxyz.tolist())
+        w = tuple(state.angular_velocity_frd_rad_s.tolist())
+        if self.heading_rad is None:
+            self.heading_rad = yaw_of(state.q_wxyz)
+        att_ref = self.attitude_reference(ref)
+        self.last_reference = att_ref
+        # the arm's coupling torque as LawController uses it: the full feed-forward when the core
+        # gives one, else the arm weight's moment from the arm CoM
+        arm_ff = getattr(self, "arm_ff", None)
+        arm_torque = arm_ff[1] if arm_ff is not None else self._arm_gravity_torque(q)  # type: ignore[arg-type]
+        ast = AttitudeState(q, w, arm_torque)  # type: ignore[arg-type]
+        aa = self.attitude_law.update(ast, att_ref, dt_s)
+        rc = self.rates.update(ast, aa, dt_s)
+        sat = any(rc.saturated)
+        valid = rc.valid and all(math.isfinite(x) for x in rc.body_rate_frd_rad_s)
+        self.stats.updates += 1
+        self.stats.saturated += int(sat)
+        self.stats.nonfinite_replaced += int(not valid)
+        return Setpoint("rates", rc.body_rate_frd_rad_s, self.hover_thrust_norm, saturated=sat,
+                        replaced_nonfinite=not valid)
+
+
+STAND_WARNING = (
+    "WARNING: --stand gimbal declared: uamctl cannot verify it. The vehicle MUST be on a gimbal "
+    "test stand (CoM pinned, attitude free, props clear); in free flight this mission tilts it "
+    "10 deg for tens of seconds and leaves any geofence. 'Take-off' is a spin-up to hover thrust "
+    "on the stand; 'landing' is PX4 Land until its land detector disarms."
+)
+
+
+def stand_flight(mission_name: str, stand: str | None, config: FlightConfig,
+                 vehicle: object) -> tuple[AttitudeSinusoidMission, StandAttitudeController, FlightConfig]:
+    """The mission, controller and config of a test-stand flight (``uamctl fly --stand``).
+
+    Refuses (``ConfigError``) the attitude mission without a declared stand, and any other mission
+    with one (a position mission cannot leave the pivot: its take-off would never complete). On
+    the stand the take-off climbs 0 m: it spins up at hover thrust, level, for
+    ``control.takeoff_duration_s``.
+    """
+    if not is_attitude_mission(mission_name):
+        if stand is not None:
+            raise ConfigError(f"--stand {stand}: only the attitude mission flies on a test stand, "
+                              f"not {mission_name!r} (its position references cannot leave the pivot)")
+        raise ConfigError(f"{mission_name!r} is not a test-stand mission")
+    mission = attitude_mission(mission_name, stand)
+    c = config.control
+    if c.mode != "laws":
+        raise ConfigError(f"--mission {mission_name}: needs control.mode = \"laws\" (uamctl's attitude law), "
+                          f"got {c.mode!r}")
+    controller = StandAttitudeController(c.attitude_law, vehicle, stand=stand, gains_file=c.gains_file,
+                                         thrust_max_norm=config.safety.max_thrust_norm)
+    config = replace(config, control=replace(c, takeoff_altitude_m=0.0))
+    return mission, controller, config
