@@ -90,14 +90,32 @@ class LawController:
 
     Hover thrust: PX4's hover-thrust EKF (``HoverThrustEstimator``) seeded from the vehicle's
     mass through the thrust curve, updated only while PX4 reports the vehicle in the air (on the
-    ground the gear carries part of the weight and the filter would learn a wrong value).
+    ground the gear carries part of the weight and the filter would learn a wrong value), and
+    only once per new local-position sample with that sample's ``dt`` (PX4 runs it at the
+    local-position rate; its variance grows by Q·dt², so running it at the 250 Hz control rate
+    would make it respond several times slower than designed).
+
+    Arm feed-forward: :meth:`set_arm_feedforward` (the full arm coupling of
+    ``uamctl.model.feedforward``, evaluated by the flight core at the arm cycle rate and held
+    between) enters both laws as their known disturbance; without it, :meth:`set_arm_com` gives
+    the attitude law the arm weight's torque only.
+
+    WARNING (measured by the flight studies, uamctl/study/flight_sitl.py): a *static*
+    torque feed-forward sent through the ω + τ_r·α rate conversion becomes a constant body-rate
+    setpoint offset τ_r·J⁻¹·τ_ff that PX4's rate loop follows on top of its own integrator (which
+    already cancels a static torque): the disturbed seed-000 square then pitches ±60° (robustness
+    deviation 0.94 m with it, 0.07 m without). Verify any torque feed-forward on that flight
+    (`uamctl study seed000-square`) before enabling it by default.
     """
 
     kind = "rates"
 
     def __init__(self, position_law: str, attitude_law: str, vehicle: object, *,
                  gains_file: str = "", tilt_max_rad: float = math.radians(35.0),
-                 thrust_max_norm: float = 0.9) -> None:
+                 thrust_max_norm: float = 0.9,
+                 px4_rate_integral_time_s: tuple[float, float, float] | None = None) -> None:
+        """``px4_rate_integral_time_s``: PX4's MC_*RATE_P / MC_*RATE_I per axis (default: PX4's
+        defaults, as ``uamctl.control.pid_attitude``); the arm torque feed-forward's high-pass."""
         from uamctl.control.rate_command import RateCommandConverter
         from uamctl.control.registry import load_gains_file, make_attitude_law, make_position_law
         from uamctl.control.thrust import (
@@ -120,10 +138,21 @@ class LawController:
         self.rates = RateCommandConverter()
         self.in_air = False
         self.arm_com: tuple[tuple[float, float, float], float] | None = None
+        self.arm_ff: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+        if px4_rate_integral_time_s is None:
+            from uamctl.control.pid_attitude import PidAttitudeGains
+
+            pidg = PidAttitudeGains()
+            px4_rate_integral_time_s = tuple(p / i if i > 0.0 else math.inf for p, i in zip(pidg.rate_p, pidg.rate_i, strict=True))  # type: ignore[assignment]
+        self.px4_rate_integral_time_s = px4_rate_integral_time_s
+        self._torque_taken_by_px4 = [0.0, 0.0, 0.0]   # low-pass of the torque feed-forward
+        self._last_position_sample_s = math.nan
+        self.hte_updates = 0
         self.stats = ControlStats()
         self._last_thrust_up = 0.0
 
     def reset(self) -> None:
+        self._torque_taken_by_px4 = [0.0, 0.0, 0.0]
         self.position_law.reset()
         self.attitude_law.reset()
         self.rates.reset()
@@ -134,6 +163,20 @@ class LawController:
     def set_arm_com(self, com_frd_m: tuple[float, float, float] | None, arm_mass_kg: float) -> None:
         """Arm CoM (body FRD, relative to the body origin) for the gravity-torque feed-forward."""
         self.arm_com = None if com_frd_m is None else (com_frd_m, arm_mass_kg)
+
+    def set_arm_feedforward(self, acceleration_ned_m_s2: tuple[float, float, float] | None,
+                            torque_frd_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+        """The arm's coupling (``ArmFeedForward.disturbance_acceleration_ned_m_s2`` /
+        ``disturbance_torque_frd_nm``; the torque includes the arm weight's moment). ``None``
+        clears it (back to :meth:`set_arm_com`'s gravity torque, if any). Non-finite values are
+        refused here (they would reach the wire through the laws)."""
+        if acceleration_ned_m_s2 is None:
+            self.arm_ff = None
+            return
+        vals = (*acceleration_ned_m_s2, *torque_frd_nm)
+        if not all(math.isfinite(x) for x in vals):
+            raise ValueError(f"arm feed-forward not finite: {vals}")
+        self.arm_ff = (tuple(float(x) for x in acceleration_ned_m_s2), tuple(float(x) for x in torque_frd_nm))  # type: ignore[assignment]
 
     def set_carried_mass(self, extra_kg: float) -> None:
         """A known mass grasped (or released): rescale the hover-thrust estimate at once."""
@@ -159,6 +202,17 @@ class LawController:
         gx, gy, gz = 2 * (x * z - w * y) * mg, 2 * (y * z + w * x) * mg, (1 - 2 * (x * x + y * y)) * mg
         return (ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx)
 
+    def _torque_high_pass(self, torque_frd_nm: tuple[float, float, float], dt_s: float) -> tuple[float, float, float]:
+        """The torque feed-forward minus what PX4's rate integrator has learnt of it (first-order
+        model with time constant ``T_i``; see the class docstring)."""
+        lp = self._torque_taken_by_px4
+        out = []
+        for i in range(3):
+            ti = self.px4_rate_integral_time_s[i]
+            lp[i] += min(dt_s / ti, 1.0) * (torque_frd_nm[i] - lp[i])  # ti = inf: PX4 has no integrator
+            out.append(torque_frd_nm[i] - lp[i])
+        return (out[0], out[1], out[2])
+
     def update(self, state: FusedState, ref: PositionReference, dt_s: float) -> Setpoint:
         from uamctl.control.thrust import acceleration_to_thrust, attitude_reference_from_setpoint
         from uamctl.control.types import AttitudeState, TranslationalState
@@ -168,14 +222,25 @@ class LawController:
         v = tuple(state.velocity_ned_m_s.tolist())
         q = tuple(state.q_wxyz.tolist())
         w = tuple(state.angular_velocity_frd_rad_s.tolist())
-        if self.in_air and state.imu_valid:
-            self.hte.update(dt_s, -float(state.acceleration_ned_m_s2[2]), self._last_thrust_up, v)
-        ts = TranslationalState(p, v)
+        pos_sample_s = state.time_s - state.position_age_s
+        # a new sample (not float noise of now − age): at least 0.1 ms after the last one
+        if not pos_sample_s - self._last_position_sample_s <= 1e-4:
+            hte_dt = pos_sample_s - self._last_position_sample_s
+            self._last_position_sample_s = pos_sample_s
+            if self.in_air and state.imu_valid and 0.0 < hte_dt <= 0.2:
+                self.hte.update(hte_dt, -float(state.acceleration_ned_m_s2[2]), self._last_thrust_up, v)
+                self.hte_updates += 1
+        if self.arm_ff is not None:
+            ts = TranslationalState(p, v, self.arm_ff[0])
+            arm_torque = self.arm_ff[1]
+        else:
+            ts = TranslationalState(p, v)
+            arm_torque = self._arm_gravity_torque(q)  # type: ignore[arg-type]
         acc = self.position_law.update(ts, ref, dt_s)
         tsp = acceleration_to_thrust(acc.acceleration_ned_m_s2, ref.yaw_rad, self.hte.hover_thrust_norm,
                                      self.curve, self.conversion)
         att_ref = attitude_reference_from_setpoint(tsp, ref.yaw_rate_rad_s)
-        ast = AttitudeState(q, w, self._arm_gravity_torque(q))
+        ast = AttitudeState(q, w, self._torque_high_pass(arm_torque, dt_s))
         aa = self.attitude_law.update(ast, att_ref, dt_s)
         rc = self.rates.update(ast, aa, dt_s)
         # vertical component of the thrust actually commanded (for the hover-thrust EKF)

@@ -40,6 +40,8 @@ from uamctl.mavlink.codec import SigningConfig
 
 MAV_LANDED_STATE_ON_GROUND = 1
 MAV_LANDED_STATE_IN_AIR = 2
+ARM_FF_STALE_S = 0.25
+"""No new arm sample for this long (12 cycles at 50 Hz) → the arm feed-forward is dropped."""
 
 
 class Mission(Protocol):
@@ -143,6 +145,11 @@ class FlightCore:
         self.arm: object | None = None   # the ArmRunner when an arm is driven (its fault, state)
         self.vehicle: object | None = None  # for the arm's CoM feed-forward (set with the arm)
         self._now_s = now_s
+        self._ff_model: object | None = None   # uamctl.model.feedforward.ArmFeedForwardModel
+        self._ff_kin: object | None = None     # the ArmKinematics last evaluated
+        self._ff_seen_s = math.nan
+        self.arm_ff_evaluations = 0
+        self.arm_ff_errors = 0
 
     # ---- sans-IO surface (link) -------------------------------------------------------------
     def receive_data(self, data: bytes, now_s: float) -> None:
@@ -238,6 +245,56 @@ class FlightCore:
                 set_vehicle(self.vehicle, self.payload_mass_kg if carrying else 0.0)
             self.say(f"flight: payload {'grasped' if carrying else 'released'} ({self.payload_mass_kg:.3f} kg)")
 
+    def _update_arm_feedforward(self, est: FusedState, now_s: float) -> None:
+        """The arm's coupling into the flight laws (``control.arm_feedforward``).
+
+        "full": ``ArmFeedForwardModel.evaluate`` on each new arm sample (the arm cycle rate, 50 Hz
+        by default; ~44 µs a call, so not at the 250 Hz control rate) with the body's attitude,
+        rates and acceleration of this cycle, held until the next sample; dropped when the arm
+        has sent nothing new for ``ARM_FF_STALE_S`` (a dead bus must not leave a swing's reaction
+        force in the laws). The body's angular acceleration is taken as zero (no clean
+        measurement; its term is the arm's small inertia about the origin). Until the first
+        sample, and in "gravity" mode, the arm weight's torque from its CoM.
+        """
+        mode = self.config.control.arm_feedforward
+        if mode == "off":
+            return
+        set_ff = getattr(self.controller, "set_arm_feedforward", None)
+        kin = getattr(self.arm, "kinematics", None)
+        if mode == "full" and set_ff is not None and kin is not None and self.vehicle is not None:
+            if kin is not self._ff_kin:
+                self._ff_kin = kin
+                self._ff_seen_s = now_s
+                if est.attitude_valid:
+                    self._evaluate_arm_feedforward(kin, est, set_ff)
+            elif now_s - self._ff_seen_s > ARM_FF_STALE_S and getattr(self.controller, "arm_ff", None) is not None:
+                set_ff(None)
+            if getattr(self.controller, "arm_ff", None) is not None:
+                return
+        set_arm_com = getattr(self.controller, "set_arm_com", None)
+        arm_com = getattr(self.arm, "com", None)
+        if set_arm_com is not None and arm_com is not None:
+            set_arm_com(*arm_com)
+
+    def _evaluate_arm_feedforward(self, kin, est: FusedState, set_ff) -> None:  # noqa: ANN001
+        from uamctl.model.feedforward import ArmFeedForwardModel
+
+        model = self._ff_model
+        if model is None or model.payload_kg != kin.payload_kg:  # type: ignore[attr-defined]
+            model = self._ff_model = ArmFeedForwardModel(self.vehicle, kin.payload_kg)  # type: ignore[arg-type]
+        acc = est.acceleration_ned_m_s2 if est.imu_valid else (0.0, 0.0, 0.0)
+        try:
+            ff = model.evaluate(kin.joint_pos_rad, kin.joint_vel_rad_s, kin.joint_acc_rad_s2, est.q_wxyz,  # type: ignore[attr-defined]
+                                est.angular_velocity_frd_rad_s, (0.0, 0.0, 0.0), acc)
+            set_ff(ff.disturbance_acceleration_ned_m_s2, ff.disturbance_torque_frd_nm)
+            self.arm_ff_evaluations += 1
+        except ValueError as exc:
+            # a degenerate attitude or a non-finite result: no feed-forward rather than a wrong one
+            set_ff(None)
+            self.arm_ff_errors += 1
+            if self.arm_ff_errors in (1, 100):
+                self.say(f"flight: arm feed-forward dropped ({exc})")
+
     def tick(self, now_s: float) -> None:
         self._now_s = now_s
         if self.payload_mass_kg > 0.0:
@@ -248,10 +305,7 @@ class FlightCore:
         self.cycles += 1
         est = self.fusion.state(now_s)
         st = self.manager.state
-        set_arm_com = getattr(self.controller, "set_arm_com", None)
-        arm_com = getattr(self.arm, "com", None)
-        if set_arm_com is not None and arm_com is not None:
-            set_arm_com(*arm_com)
+        self._update_arm_feedforward(est, now_s)
         set_in_air = getattr(self.controller, "set_in_air", None)
         if set_in_air is not None:
             set_in_air(self.landed_state == MAV_LANDED_STATE_IN_AIR)
