@@ -28,9 +28,13 @@ from uamctl.flight.report import make_mission
 from uamctl.flight.stand import StandAttitudeController, stand_flight
 from uamctl.model.vehicle import load_vehicle
 
-# measured (seed 1, IOHTC defaults): RMS after 3 s roll 0.69°, pitch 0.64°, yaw 0.31°; max 2.05°
+# measured (seed 1, IOHTC defaults): RMS after 3 s roll 0.67°, pitch 0.63°, yaw 0.23°; max 1.95°.
+# Most of the roll/pitch error is a ~4.7 Hz oscillation of the attitude loop (IOHTC through
+# ω_cmd = ω + τ_r·α and PX4's rate loop; it is there in free hover too: truth body-rate std
+# ~0.4 rad/s); the 1 s moving average of the error (the tracking proper) is 0.19°, 0.16°, 0.24°.
 RMS_BOUND_DEG = 1.0
 MAX_BOUND_DEG = 3.0
+SLOW_RMS_BOUND_DEG = 0.4
 SETTLE_S = 3.0   # ψ_d(0) = −7.5°: the reference itself starts with a yaw step
 PARAMS = Path(__file__).resolve().parents[2] / "firmware_params" / "uam_s500_xl430.params"
 
@@ -146,7 +150,12 @@ def test_seed001_sinusoids_iohtc_on_gimbal_stand_with_130g_rear_left_mass() -> N
     print(f"seed 001 on the gimbal stand, IOHTC, 130 g rear-left: RMS after {SETTLE_S} s (roll, pitch, yaw) "
           f"{np.round(r, 3)} deg, max {np.round(np.max(np.abs(e[sel]), axis=0), 3)} deg; "
           f"ISE {np.round(ise_deg2_s, 2)} deg^2*s; IADU of the rate command {np.round(iadu_rad_s, 3)} rad/s")
+    win = np.ones(250) / 250.0   # 1 s at 250 Hz
+    slow = np.stack([np.convolve(e[sel][:, i], win, mode="valid") for i in range(3)], axis=1)
+    r_slow = rms(slow)
+    print(f"  1 s moving-average error RMS {np.round(r_slow, 3)} deg")
     assert np.all(r < RMS_BOUND_DEG), r
+    assert np.all(r_slow < SLOW_RMS_BOUND_DEG), r_slow
     assert np.all(np.max(np.abs(e[sel]), axis=0) < MAX_BOUND_DEG)
     assert np.all(np.isfinite(iadu_rad_s)) and np.all(iadu_rad_s > 0.0)
     # it flew the sinusoids (not a level hold): the truth reaches the 10° / 10° / 7.5° peaks
