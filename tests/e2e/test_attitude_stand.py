@@ -24,8 +24,8 @@ from uamctl.config.schema import ConfigError
 from uamctl.flight.core import FlightCore
 from uamctl.flight.manager import State
 from uamctl.flight.missions import attitude_mission
-from uamctl.flight.report import make_mission
-from uamctl.flight.stand import StandAttitudeController, stand_flight
+from uamctl.flight.report import BufferedSink, make_mission
+from uamctl.flight.stand import StandAttitudeController, attitude_tracking, stand_flight
 from uamctl.model.vehicle import load_vehicle
 
 # measured (seed 1, IOHTC defaults): RMS after 3 s roll 0.67°, pitch 0.63°, yaw 0.23°; max 1.95°.
@@ -107,7 +107,8 @@ def test_seed001_sinusoids_iohtc_on_gimbal_stand_with_130g_rear_left_mass() -> N
         assert sim.servo_bus.device_for_joint(i).write(64, b"\x01", 0.0) == 0   # Torque Enable
     mission, controller, cfg = stand_flight("attitude", "gimbal", FlightConfig(), vehicle)
     assert cfg.control.attitude_law == "iohtc"
-    core = FlightCore(cfg, mission, controller, 0.0)
+    sink = BufferedSink()
+    core = FlightCore(cfg, mission, controller, 0.0, sink=sink)
 
     dt = 1.0 / 250.0
     t_mis, q_true, q_ref, rates, thrust_n, pos = [], [], [], [], [], []
@@ -164,6 +165,11 @@ def test_seed001_sinusoids_iohtc_on_gimbal_stand_with_130g_rear_left_mass() -> N
     # thrust held at hover: the rotors carry the vehicle file's mass (the 130 g is not known to it)
     mean_thrust = float(np.mean(thrust_n))
     assert mean_thrust == pytest.approx(vehicle.total_mass_kg * 9.80665, rel=0.03)
+    # what `uamctl fly` reports from its records (the estimated attitude) agrees with the truth
+    seen = attitude_tracking(sink.cycles, mission, controller.heading_rad, settle_s=SETTLE_S)
+    for i, axis in enumerate(("roll", "pitch", "yaw")):
+        assert seen[axis]["rms_deg"] == pytest.approx(r[i], abs=0.15), (axis, seen[axis], r)
+        assert seen[axis]["iadu_rate_rad_s"] == pytest.approx(iadu_rad_s[i], rel=0.02)
     # the control channel reports the payload (on its pedestal, not attached)
     st = runtime.control.status()
     assert st["payload_attached"] is False

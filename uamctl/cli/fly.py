@@ -119,9 +119,19 @@ def run(args: argparse.Namespace) -> int:
         buffered.write(out)
         plot(buffered, out / "tracking.png", f"{mission.name}: {config.control.position_law}+{config.control.attitude_law}")
         (out / "result.json").write_text(json.dumps(result_dict(result), indent=1))
+    attitude = None
+    if getattr(mission, "requires_stand", False):
+        from uamctl.flight.stand import attitude_table, attitude_tracking
+
+        attitude = attitude_tracking(buffered.cycles, mission, getattr(controller, "heading_rad", None) or 0.0)
     if args.json:
-        print(json.dumps(result_dict(result)))
+        out_dict = result_dict(result)
+        if attitude is not None:
+            out_dict["attitude_tracking"] = attitude
+        print(json.dumps(out_dict))
     else:
         print(metrics_table(result))
+        if attitude is not None:
+            print(attitude_table(attitude))
         print("flight succeeded" if result.success else f"flight FAILED: {result.failure}")
     return 0 if result.success else 1

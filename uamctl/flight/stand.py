@@ -22,6 +22,7 @@ that heading.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import replace
 
 from uamctl.app_config import FlightConfig
@@ -29,6 +30,7 @@ from uamctl.config.schema import ConfigError
 from uamctl.control.types import AttitudeReference, AttitudeState, PositionReference
 from uamctl.estimation.fusion import FusedState
 from uamctl.flight.control import LawController, Setpoint, yaw_of
+from uamctl.flight.core import CycleRecord
 from uamctl.flight.missions import (
     STAND_REQUIRED,
     STANDS,
@@ -128,3 +130,53 @@ def stand_flight(mission_name: str, stand: str | None, config: FlightConfig,
                                          thrust_max_norm=config.safety.max_thrust_norm)
     config = replace(config, control=replace(c, takeoff_altitude_m=0.0))
     return mission, controller, config
+
+
+def _euler_rad(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    w, x, y, z = q
+    return (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+            math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x)))),
+            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def attitude_tracking(cycles: Iterable[CycleRecord], mission: AttitudeSinusoidMission, heading_rad: float,
+                      settle_s: float = 3.0) -> dict[str, dict[str, float]]:
+    """Per axis (roll, pitch, yaw): RMS and max of the Euler error after ``settle_s`` (deg), ISE over
+    the mission (deg²·s) and IADU of the commanded body rate (rad/s), from the mission-phase
+    cycle records (the companion's estimated attitude, not ground truth)."""
+    import numpy as np
+
+    from uamctl.analysis.metrics import iadu, ise, rms
+
+    t, err, u = [], [], []
+    for c in cycles:
+        if c.state != "mission" or c.setpoint is None:
+            continue
+        ref = mission.reference(c.phase_time_s, (0.0, 0.0, 0.0)).euler_rad
+        est = _euler_rad(c.q_wxyz)
+        e = [math.degrees(est[i] - ref[i] - (heading_rad if i == 2 else 0.0)) for i in range(3)]
+        e[2] = (e[2] + 180.0) % 360.0 - 180.0
+        t.append(c.phase_time_s)
+        err.append(e)
+        u.append(c.setpoint.rates_frd_rad_s)
+    if len(t) < 2:
+        return {}
+    tt, ee = np.array(t), np.array(err)
+    sel = tt >= settle_s
+    if sel.sum() < 2:
+        sel = np.ones_like(tt, dtype=bool)
+    r, mx = rms(ee[sel]), np.max(np.abs(ee[sel]), axis=0)
+    s, d = ise(tt, ee), iadu(tt, np.array(u))
+    return {axis: {"rms_deg": float(r[i]), "max_deg": float(mx[i]), "ise_deg2_s": float(s[i]),
+                   "iadu_rate_rad_s": float(d[i])} for i, axis in enumerate(("roll", "pitch", "yaw"))}
+
+
+def attitude_table(metrics: dict[str, dict[str, float]], settle_s: float = 3.0) -> str:
+    if not metrics:
+        return "attitude tracking: no mission samples"
+    lines = [f"{'axis':8s} {'RMS (deg)':>10s} {'max (deg)':>10s} {'ISE (deg²s)':>12s} {'IADU (rad/s)':>13s}"]
+    for axis, m in metrics.items():
+        lines.append(f"{axis:8s} {m['rms_deg']:10.3f} {m['max_deg']:10.3f} {m['ise_deg2_s']:12.2f} {m['iadu_rate_rad_s']:13.2f}")
+    lines.append(f"(RMS/max after {settle_s:g} s; the companion's estimated attitude against the reference; "
+                 "IADU of the commanded body rate)")
+    return "\n".join(lines)
