@@ -42,11 +42,6 @@ def run(args: argparse.Namespace) -> int:
         parse_uri(args.connect)
         config = replace(config, link=replace(config.link, connect=args.connect))
     servo_port = args.servo_port or (config.arm.servo_port if config.arm.enabled else "")
-    if servo_port and config.arm.joint_mode == "pwm":
-        # PWM mode needs the arm law in the loop; until it is wired the servos would go limp
-        from uamctl.config.schema import ConfigError
-
-        raise ConfigError("arm.joint_mode = \"pwm\": the PWM arm-law loop is not available in uamctl fly yet; use \"position\"")
     from uamctl.flight.missions import is_attitude_mission
 
     if is_attitude_mission(args.mission) or args.stand:

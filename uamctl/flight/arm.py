@@ -363,8 +363,13 @@ class ArmRunner:
         if state is None or not state.complete:
             raise ServoBusError("no complete joint state to hold")
         client = self.bus.client
+        pwm_limit = self.bus.table["PWM Limit"]
         for j, qj in zip(self.bus.geometry.joints, state.joint_pos_rad, strict=True):
-            for name, value in (("Torque Enable", 0), ("Operating Mode", ct.MODE_POSITION),
+            # Goal PWM stays the PWM limit in position mode (e-Manual): the last small duty cycle
+            # of the law would leave the servo too weak to hold the arm (measured: 7° sag in 2 s)
+            r = await client.read(j.servo_id, pwm_limit.address, pwm_limit.size)
+            limit = pwm_limit.decode(r.data) if r.data is not None else 885
+            for name, value in (("Torque Enable", 0), ("Operating Mode", ct.MODE_POSITION), ("Goal PWM", limit),
                                 ("Goal Position", ct.POSITION_CENTER_TICK + round(j.direction * qj / ct.POSITION_RAD_PER_TICK)),
                                 ("Torque Enable", 1)):
                 r = await client.write_item(j.servo_id, name, value)
