@@ -10,7 +10,9 @@ Commands (JSON ``{"cmd": NAME, ...keyword arguments}``, same names as the method
 ``link_fault {link, latency_s?, jitter_s?, loss?, direction?}``, ``link_cut {link, duration_s?}``,
 ``link_restore {link}``, ``servo_stall {servo_index, torque_nm}``, ``rc {roll, pitch, yaw,
 throttle}``, ``rc_off {}``, ``payload {attached}``, ``point_mass {slot, mass_kg, position_frd_m}``,
-``status {}``.
+``status {}`` (answers ``time_s``, ``nav_state``, ``armed``, ``landed_state``, ``position_ned_m``,
+``payload_attached``, ``payload_position_ned_m``; seed 001's 130 g mass on the rear-left arm
+tip is ``point_mass {slot: 0, mass_kg: 0.13, position_frd_m: <rotor 1's position>}``).
 
 CLI fault specs (``--fault``) are ``KIND:ARG[:ARG...][@T_S]``, e.g. ``motor:1:0@10`` (motor 1 dead at
 10 s), ``link:api:cut:5@20``, ``link:gcs:loss:0.2``, ``link:api:latency:0.05:0.01``,

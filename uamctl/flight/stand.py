@@ -165,8 +165,9 @@ def attitude_tracking(cycles: Iterable[CycleRecord], mission: AttitudeSinusoidMi
     sel = tt >= settle_s
     if sel.sum() < 2:
         sel = np.ones_like(tt, dtype=bool)
-    r, mx = rms(ee[sel]), np.max(np.abs(ee[sel]), axis=0)
-    s, d = ise(tt, ee), iadu(tt, np.array(u))
+    # per-axis arrays (the metrics return a float only for 1-D signals)
+    r, mx = np.atleast_1d(rms(ee[sel])), np.max(np.abs(ee[sel]), axis=0)
+    s, d = np.atleast_1d(ise(tt, ee)), np.atleast_1d(iadu(tt, np.array(u)))
     return {axis: {"rms_deg": float(r[i]), "max_deg": float(mx[i]), "ise_deg2_s": float(s[i]),
                    "iadu_rate_rad_s": float(d[i])} for i, axis in enumerate(("roll", "pitch", "yaw"))}
 
