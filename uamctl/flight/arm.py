@@ -367,8 +367,8 @@ class ArmRunner:
         for j, qj in zip(self.bus.geometry.joints, state.joint_pos_rad, strict=True):
             # Goal PWM stays the PWM limit in position mode (e-Manual): the last small duty cycle
             # of the law would leave the servo too weak to hold the arm (measured: 7° sag in 2 s)
-            r = await client.read(j.servo_id, pwm_limit.address, pwm_limit.size)
-            limit = pwm_limit.decode(r.data) if r.data is not None else 885
+            rr = await client.read(j.servo_id, pwm_limit.address, pwm_limit.size)
+            limit = pwm_limit.decode(rr.data) if rr.data is not None else 885
             for name, value in (("Torque Enable", 0), ("Operating Mode", ct.MODE_POSITION), ("Goal PWM", limit),
                                 ("Goal Position", ct.POSITION_CENTER_TICK + round(j.direction * qj / ct.POSITION_RAD_PER_TICK)),
                                 ("Torque Enable", 1)):

@@ -144,7 +144,7 @@ class LawController:
 
             pidg = PidAttitudeGains()
             px4_rate_integral_time_s = tuple(p / i if i > 0.0 else math.inf for p, i in zip(pidg.rate_p, pidg.rate_i, strict=True))  # type: ignore[assignment]
-        self.px4_rate_integral_time_s = px4_rate_integral_time_s
+        self.px4_rate_integral_time_s: tuple[float, float, float] = px4_rate_integral_time_s  # type: ignore[assignment]
         self._torque_taken_by_px4 = [0.0, 0.0, 0.0]   # low-pass of the torque feed-forward
         self._last_position_sample_s = math.nan
         self.hte_updates = 0
