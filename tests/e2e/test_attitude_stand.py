@@ -174,3 +174,38 @@ def test_seed001_sinusoids_iohtc_on_gimbal_stand_with_130g_rear_left_mass() -> N
     st = runtime.control.status()
     assert st["payload_attached"] is False
     assert st["payload_position_ned_m"][0] == pytest.approx(vehicle.payload.position_ned_m[0], abs=0.01)
+
+
+@pytest.mark.slow
+def test_declared_stand_but_free_vehicle_is_caught_by_the_stand_geofence() -> None:
+    """The operator declares --stand gimbal but the vehicle is free (SITL mount "free"): the
+    hover-thrust spin-up lifts it, the stand flight's 0.5 m geofence trips before the mission
+    starts, PX4 Hold then Land take over and it disarms on the ground."""
+    vehicle = load_vehicle(None)
+    runtime, link = build_lockstep(seed=1, params_path=str(PARAMS))
+    sim = runtime.sim
+    mission, controller, cfg = stand_flight("attitude", "gimbal", FlightConfig(), vehicle)
+    assert cfg.safety.fence_half_size_m == (0.5, 0.5) and cfg.safety.max_altitude_m == 0.5
+    core = FlightCore(cfg, mission, controller, 0.0)
+    dt = 1.0 / 250.0
+    k = 0
+    start = np.array(sim.plant.truth().position_ned_m)
+    moved = 0.0
+    while not core.manager.terminal and k * dt < 60.0:
+        k += 1
+        t = k * dt
+        sim.step_until(t)
+        frames, link.from_sitl = link.from_sitl, []
+        for f in frames:
+            core.receive_data(f, t)
+        if t >= core.next_deadline():
+            core.handle_timer(t)
+        core.tick(t)
+        link.to_sitl.extend(core.data_to_send())
+        moved = max(moved, float(np.linalg.norm(np.array(sim.truth.position_ned_m) - start)))
+    states = [h.target for h in core.manager.history]
+    assert State.MISSION not in states
+    assert State.FAILSAFE_HOLD in states and states[-1] is State.DONE
+    assert "geofence" in core.manager.failure
+    assert moved < 0.8, moved
+    assert not sim.stack.status().armed and sim.truth.on_ground

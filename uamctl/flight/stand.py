@@ -99,6 +99,9 @@ class StandAttitudeController(LawController):
                         replaced_nonfinite=not valid)
 
 
+STAND_FENCE_M = 0.5
+"""Geofence of a stand flight (m, around the pivot): the smallest ``safety`` allows (its ``lo``)."""
+
 STAND_WARNING = (
     "WARNING: --stand gimbal declared: uamctl cannot verify it. The vehicle MUST be on a gimbal "
     "test stand (CoM pinned, attitude free, props clear); in free flight this mission tilts it "
@@ -114,7 +117,9 @@ def stand_flight(mission_name: str, stand: str | None, config: FlightConfig,
     Refuses (``ConfigError``) the attitude mission without a declared stand, and any other mission
     with one (a position mission cannot leave the pivot: its take-off would never complete). On
     the stand the take-off climbs 0 m: it spins up at hover thrust, level, for
-    ``control.takeoff_duration_s``.
+    ``control.takeoff_duration_s``. The geofence shrinks to ``STAND_FENCE_M`` around the pivot
+    (north, east and height): a pinned vehicle cannot move, so that much estimated motion means
+    it is not on a stand after all, and the flight core's geofence hands it to PX4 Hold.
     """
     if not is_attitude_mission(mission_name):
         if stand is not None:
@@ -128,7 +133,10 @@ def stand_flight(mission_name: str, stand: str | None, config: FlightConfig,
                           f"got {c.mode!r}")
     controller = StandAttitudeController(c.attitude_law, vehicle, stand=stand, gains_file=c.gains_file,
                                          thrust_max_norm=config.safety.max_thrust_norm)
-    config = replace(config, control=replace(c, takeoff_altitude_m=0.0))
+    sf = config.safety
+    fence = (min(sf.fence_half_size_m[0], STAND_FENCE_M), min(sf.fence_half_size_m[1], STAND_FENCE_M))
+    config = replace(config, control=replace(c, takeoff_altitude_m=0.0),
+                     safety=replace(sf, fence_half_size_m=fence, max_altitude_m=min(sf.max_altitude_m, STAND_FENCE_M)))
     return mission, controller, config
 
 
