@@ -43,8 +43,7 @@ class JointPlanner:
     fastest joint peaks at ``max_speed_rad_s`` (a rest-to-rest minimum-jerk move peaks at
     1.875·Δq/T). Both joint modes follow it: in position mode its position is the Goal Position
     of each cycle (instead of a step the servo would take at full speed), in PWM mode it is the
-    arm law's reference, and its acceleration is the q̈ of the flight laws' feed-forward (known
-    now, not differentiated from 50 Hz velocity reads). Pure; time passed in."""
+    arm law's reference. Pure; time passed in."""
 
     MIN_DURATION_S = 0.1
 
@@ -201,19 +200,17 @@ class ArmRunner:
         r = arm_com_frd_m(self._geom, q)
         self.com = ((float(r[0]), float(r[1]), float(r[2])), float(self._geom.mass_kg))
 
-    def _update_kinematics(self, time_s: float, q: tuple[float, ...], qd: tuple[float, ...],
-                           planned_acc: tuple[float, ...] | None) -> None:
-        """q and q̇ as measured (estimated in PWM mode); q̈ the planned reference's while the
-        arm follows the planner, else the low-pass filtered velocity difference."""
+    def _update_kinematics(self, time_s: float, q: tuple[float, ...], qd: tuple[float, ...]) -> None:
+        """q and q̇ as measured (estimated in PWM mode), q̈ their low-pass filtered difference:
+        what the arm really does. (The planned reference's q̈ with the measured q, q̇ was
+        measured worse in the SITL — a position-mode servo lags its plan by tens of ms, so the
+        two disagree in time: east deviation 2.4 vs 1.5 cm in tests/e2e/test_arm_feedforward.py;
+        and a blocked joint would still be "accelerating" in the plan.)"""
         if not all(math.isfinite(x) for x in (*q, *qd, time_s)):
             return
         prev = self.kinematics
         acc = tuple(0.0 for _ in q)
-        if planned_acc is not None:
-            if prev is not None and time_s <= prev.time_s:
-                return
-            acc = planned_acc
-        elif prev is not None and len(prev.joint_vel_rad_s) == len(qd):
+        if prev is not None and len(prev.joint_vel_rad_s) == len(qd):
             dt = time_s - prev.time_s
             if 0.0 < dt <= 0.5:
                 a = dt / (dt + 1.0 / (2.0 * math.pi * self.config.accel_filter_hz))
@@ -251,7 +248,7 @@ class ArmRunner:
         tgt = self.target()
         now = self.bus.client.clock()
         if self.config.joint_mode == "pwm":
-            state, ref = await self._pwm_cycle(tgt, now)
+            state, _ref = await self._pwm_cycle(tgt, now)
         else:
             ref = self._reference(tgt.joints_rad, now)
             goals = None if self.fault is not None or ref is None else ref[0]
@@ -263,8 +260,7 @@ class ArmRunner:
         self._update_com(state)
         if state.complete:
             qd = state.joint_vel_rad_s if self._velocity_rad_s is None else self._velocity_rad_s
-            self._update_kinematics(state.time_s, state.joint_pos_rad, qd,
-                                    ref[2] if ref is not None and self.fault is None else None)
+            self._update_kinematics(state.time_s, state.joint_pos_rad, qd)
         if self.fault is None and tgt.gripper_closed is not None and tgt.gripper_closed != self._gripper_closed:
             try:
                 if tgt.gripper_closed and self.grip_tick is not None:
