@@ -124,6 +124,22 @@ async def test_arm_bus_pwm_mode_sends_model_torques(host):
         assert expect[0] == round(0.2 / arm.motor.torque_per_volt_nm_v / 11.1 * 885)
 
 
+async def test_position_mode_setup_after_pwm_flight_restores_the_pwm_cap(host):
+    """Outside PWM mode Goal PWM caps the position loop: a PWM flight's last small duty cycle must
+    not survive into position mode (the arm sagged 7° in 2 s on the emulated servos)."""
+    async with SerialBusTransport(m.BusMaster(CFG), host.path) as t:
+        pwm = ArmBus.from_vehicle(t, VEH, ArmBusConfig(mode="pwm", watchdog_s=0.0))
+        await pwm.setup()
+        await pwm.command_torques((0.01, 0.01, 0.01), (0.0, 0.0, 0.0))
+        await t.ping(1)
+        devs = host.bus.devices
+        assert all(0 < abs(devs[i].get("Goal PWM")) < 100 for i in (1, 2, 3))
+        pos = ArmBus.from_vehicle(t, VEH, ArmBusConfig(watchdog_s=0.0))
+        await pos.setup()
+        assert [devs[i].get("Operating Mode") for i in (1, 2, 3, 4)] == [3, 3, 3, 3]
+        assert [devs[i].get("Goal PWM") for i in (1, 2, 3, 4)] == [devs[i].get("PWM Limit") for i in (1, 2, 3, 4)] == [885] * 4
+
+
 async def test_missing_port_is_a_clear_error(tmp_path):
     with pytest.raises(BusOpenError, match="cannot open the servo bus"):
         await SerialBusTransport(m.BusMaster(), str(tmp_path / "ttyNOPE")).open()

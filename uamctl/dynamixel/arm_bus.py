@@ -209,6 +209,9 @@ class ArmBus:
             if mode == ct.MODE_POSITION:
                 prof = round(cfg.profile_velocity_rad_s / ct.VELOCITY_RAD_S_PER_TICK)
                 await self._write(i, "Profile Velocity", prof)
+                # Outside PWM mode Goal PWM caps the position loop's output; after a PWM-mode
+                # flight it still holds the law's last (small) duty cycle and the arm would sag.
+                await self._write(i, "Goal PWM", await self._pwm_limit(i))
             await self._write(i, "Torque Enable", 1)
             if wd_ticks:
                 await self._write(i, "Bus Watchdog", wd_ticks)
@@ -216,6 +219,14 @@ class ArmBus:
         tl = await self.client.read(self.geometry.joint_ids[0], self.table["Temperature Limit"].address, 1)
         if tl.data is not None:
             self.supervisor.temperature_limit_c = float(tl.data[0])
+
+    async def _pwm_limit(self, dxl_id: int) -> int:
+        it = self.table["PWM Limit"]
+        r = await self.client.read(dxl_id, it.address, it.size)
+        if r.data is None:
+            raise ServoBusError(f"servo {dxl_id}: no answer reading PWM Limit"
+                                + (f" ({r.error.describe()})" if r.error else ""))
+        return int(it.decode(r.data))
 
     async def torque_off(self) -> None:
         """Broadcast Torque Enable 0 (no status expected): the arm goes limp."""
