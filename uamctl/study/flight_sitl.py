@@ -202,7 +202,7 @@ class HoverStart:
     frame_offset_ned_m: np.ndarray
     hover_point_ned_m: np.ndarray
     prepare_wall_time_s: float
-    arm_feedforward: bool = True
+    arm_feedforward: bool = False
 
     def close(self) -> None:
         self.sitl.close()
@@ -210,11 +210,16 @@ class HoverStart:
 
 def prepare_hover(hover_point_ned_m: tuple[float, float, float], yaw_rad: float, *, disturbance: FlightDisturbance,
                   seed: int = 0, physics_dt_s: float = 0.0005, height_above_ground: bool = False,
-                  arm_feedforward: bool = True) -> HoverStart:
+                  arm_feedforward: bool | None = None) -> HoverStart:
     """Boot, arm in OFFBOARD, climb along a quintic and hover at ``hover_point_ned_m`` (EKF frame;
     with ``height_above_ground`` its z is taken as up from the ground under the vehicle).
-    ``arm_feedforward``: feed the arm's CoM to the attitude law as the product does (False = a
-    glue without the arm model); the experiment phase uses the same choice."""
+    ``arm_feedforward``: feed the arm's CoM (gravity torque) to the attitude law; ``None`` follows
+    the product's default flight config (``control.arm_feedforward``, "off" since the SITL showed
+    it does not help through PX4's body-rate interface); the experiment phase uses the same choice."""
+    if arm_feedforward is None:
+        from uamctl.app_config import ControlConfig
+
+        arm_feedforward = ControlConfig().arm_feedforward != "off"
     from uamctl.flight.control import LawController
 
     t_wall = time.perf_counter()

@@ -342,13 +342,11 @@ class _Seed000:
             "(the hover-thrust estimator learns the weight in the hover; GFTSMC also integrates s): "
             + ", ".join(f"{law.upper()} {_f(res.metrics['flight_disturbed'][law]['robustness_deviation'])} m" for law in LAWS)
             + ".",
-            "Flight level includes the product's arm-CoM gravity-torque feed-forward (LawController.set_arm_com, "
-            "fed from the servo angles as uamctl.flight.arm does). Through the body-rate interface that torque becomes "
-            "a constant rate-setpoint offset τ_r·J⁻¹·τ_ff that PX4's rate loop follows: in the disturbed condition "
-            "(payload in the gripper, +20 % inertia) GFTSMC's flight pitched up to ±60° and saturated "
-            f"{_f(res.metrics['flight_disturbed']['gftsmc']['saturation_time_s'])} s here; with the feed-forward off "
-            "(uamctl.study.flight_sitl.prepare_hover(arm_feedforward=False)) the same flight stays within a few degrees. "
-            "This is a finding about the product's glue, reported to its owner, not tuned away here.",
+            "Flight level flies the product's default glue: no arm feed-forward (control.arm_feedforward = off). "
+            "A static arm-CoM torque feed-forward through the body-rate interface becomes a constant rate-setpoint "
+            "offset τ_r·J⁻¹·τ_ff that PX4's rate loop follows on top of its integrator; with it on "
+            "(uamctl.study.flight_sitl.prepare_hover(arm_feedforward=True)) the disturbed GFTSMC flight pitched up "
+            "to ±60°, which is why the product ships it off.",
             "Flight-level GFTSMC has the integral of s (integral_gain 2 s⁻², the product default; the paper's law "
             "has none); the model level uses the paper's law (no integral).",
         ]

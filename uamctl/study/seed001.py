@@ -211,8 +211,8 @@ class Seed001Attitude:
             "hover, tilt-compensated); horizontal position is free and drifts with the tilt, as the paper's "
             "reference implies. Take-off and hover use GFTSMC + IOHTC, then the law under test starts fresh.",
             "No unloaded run is made, so there is no disturbed-minus-nominal figure for this study.",
-            "Flight level: every law gets the product's arm-CoM gravity-torque feed-forward (the arm's weight is "
-            "known, the 130 g load is not). Through the body-rate interface a feed-forward torque becomes a constant "
-            "rate-setpoint offset; laws without integral action (BSC) then hold a steady attitude error — compare "
-            "with prepare_hover(arm_feedforward=False). Reported to the glue's owner.",
+            "Flight level flies the product's default glue (no arm feed-forward; the 130 g load is unknown to every "
+            "law). With the arm-CoM torque feed-forward on (prepare_hover(arm_feedforward=True)) the torque becomes "
+            "a constant rate-setpoint offset through the body-rate interface and laws without integral action (BSC) "
+            "hold a steady attitude error.",
         ]
