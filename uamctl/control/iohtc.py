@@ -35,6 +35,20 @@ needs υ = 0.2 rad (a near-linear law within ±11°): with υ = 5 mrad the twist
 near-origin gain against that slow loop leaves a ±0.14 rad yaw limit cycle (measured). L = 4 settles faster
 on a torque-driven plant but through PX4's rate loop and 45 ms rotors it leaves a 0.5° limit
 cycle (tests/control/test_rate_command.py); L = 2 settles a 20° step there in ≈ 0.5 s.
+
+Bounded stiffness near zero (``near_zero = "linear"``, the default; ``"tanh"`` is the
+reconstruction above, bit for bit): the local stiffness of ``k1 |e1|^(1/3) σ_υ(e1)`` grows like
+``k1·A^(−2/3)`` as the error amplitude A shrinks, ≈ 600–1300 s⁻² at A = 5–10 mrad, a 4–6 Hz
+natural frequency that the delayed loop (250 Hz sampling + PX4's rate loop τ_r ≈ 48 ms + 45 ms
+rotors) cannot hold: on a gimbal stand the default law limit-cycled at 4.7 Hz (body-rate σ
+0.32 rad/s, measured with benchmarks/attitude_oscillation.py). Inside ``|x| < δ = linear_ratio·υ``
+the e1 and s terms are replaced by their chord through zero, ``x·δ^(p−1)·tanh(δ/υ)``: continuous at
+±δ, linear (bounded stiffness) inside, the paper's form outside. Roll and pitch use δ = 4υ = 20
+mrad; yaw (already near-linear with υ = 0.2 rad) none. Measured on the stand with the 130 g
+load: rate σ 0.32/0.30 → 0.11/0.06 rad/s, tracking RMS 0.67°/0.63° → 0.30°/0.22° (yaw 0.23° →
+0.31°); free hover is unchanged (its 0–3 Hz motion comes from the position loop's attitude
+reference and is common to every law, PX4's own PID included). Since δ scales with υ, the
+homogeneous limit υ → 0 is unchanged.
 """
 
 from __future__ import annotations
@@ -58,6 +72,13 @@ from uamctl.control.types import (
 )
 
 
+def _chord_power(x: float, upsilon: float, delta: float, power: float) -> float:
+    """``|x|^p·tanh(x/υ)`` for ``|x| ≥ δ``; inside, its chord through 0: ``x·δ^(p−1)·tanh(δ/υ)``."""
+    if abs(x) >= delta:
+        return abs(x) ** power * math.tanh(x / upsilon)
+    return x * delta ** (power - 1.0) * math.tanh(delta / upsilon)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IohtcGains:
     k: Axis3 = param((2.0, 2.0, 0.5), unit="1/s", lo=0.0, hi=100.0, doc="sliding variable s = e2 + k·e1 (roll, pitch, yaw)")
@@ -66,6 +87,11 @@ class IohtcGains:
     k3: Axis3 = param((4.6, 4.6, 0.58), unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(e1) (roll, pitch, yaw)")
     k4: Axis3 = param((2.2, 2.2, 0.28), unit="rad/s³", lo=0.0, hi=1e4, doc="integral gain on σ(s) (roll, pitch, yaw)")
     upsilon: Axis3 = param((0.005, 0.005, 0.2), unit="rad", lo=1e-9, hi=1.0, doc="υ of the smooth sign tanh(x/υ) (roll, pitch, yaw)")
+    near_zero: str = param(
+        "linear", choices=("tanh", "linear"),
+        doc="inside |x| < δ = linear_ratio·υ: 'tanh' = the reconstruction's |x|^p·tanh(x/υ); 'linear' = its chord through zero x·δ^(p−1)·tanh(δ/υ) (bounded stiffness)",
+    )
+    linear_ratio: Axis3 = param((4.0, 4.0, 0.0), lo=0.0, hi=1e3, doc="half-width δ of the linear region as a multiple of υ (near_zero = 'linear'; 0: none)")
     integral_limit: float = param(60.0, unit="rad/s²", lo=0.0, hi=1e4, doc="|ϑ| bound (largest disturbance acceleration to absorb)")
     plant: AttitudePlant = field(default_factory=AttitudePlant)
 
@@ -93,15 +119,24 @@ class Iohtc:
         err = attitude_errors(state, reference, g.plant.error_form)
         e1, e2 = err.e1, err.e2
         th = self._theta
+        linear = g.near_zero == "linear"
         v = [0.0, 0.0, 0.0]
         rates = [0.0, 0.0, 0.0]
         s3 = [0.0, 0.0, 0.0]
         for i in range(3):
             a = e1[i]
             s = e2[i] + g.k[i] * a
-            sa = math.tanh(a / g.upsilon[i])
-            ss = math.tanh(s / g.upsilon[i])
-            v[i] = -g.k1[i] * abs(a) ** (1.0 / 3.0) * sa - g.k2[i] * math.sqrt(abs(s)) * ss + th[i]
+            u = g.upsilon[i]
+            sa = math.tanh(a / u)
+            ss = math.tanh(s / u)
+            if linear:
+                dl = g.linear_ratio[i] * u
+                p1 = _chord_power(a, u, dl, 1.0 / 3.0)
+                p2 = _chord_power(s, u, dl, 0.5)
+            else:
+                p1 = abs(a) ** (1.0 / 3.0) * sa
+                p2 = math.sqrt(abs(s)) * ss
+            v[i] = -g.k1[i] * p1 - g.k2[i] * p2 + th[i]
             rates[i] = -g.k3[i] * sa - g.k4[i] * ss
             s3[i] = s
         cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
