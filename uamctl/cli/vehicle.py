@@ -21,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "params":
         rows = describe(Vehicle)
         width = max(len(r[0]) for r in rows)
-        for key, default, unit, rng, doc in rows:
+        for key, _default, unit, rng, doc in rows:
             print(f"{key:<{width}}  {unit:<12} {rng:<16} {doc}")
         return 0
     v = load_vehicle(args.vehicle)

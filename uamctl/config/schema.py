@@ -80,7 +80,7 @@ def _convert(key: str, tp: Any, raw: Any, meta: Mapping[str, Any]) -> Any:
             return tuple(_convert(f"{key}[{i}]", args[0], v, meta) for i, v in enumerate(raw))
         if len(args) != len(raw):
             raise ConfigError(f"{key}: expected {len(args)} values, got {len(raw)}")
-        return tuple(_convert(f"{key}[{i}]", a, v, meta) for i, (a, v) in enumerate(zip(args, raw)))
+        return tuple(_convert(f"{key}[{i}]", a, v, meta) for i, (a, v) in enumerate(zip(args, raw, strict=True)))
     if tp is bool:
         if not isinstance(raw, bool):
             raise ConfigError(f"{key}: expected true or false, got {raw!r}")

@@ -9,12 +9,13 @@ clock: the signing timestamp is advanced from the ``now_s`` a caller passes in.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import common as mavlink
 
-MAVLinkMessage = mavlink.MAVLink_message
+MAVLinkMessage: TypeAlias = mavlink.MAVLink_message
 MAVError = mavlink.MAVError
 
 # Signing timestamps count 10 µs units since 2015-01-01 00:00:00 UTC.
