@@ -37,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--study", default="seed004-arm", help="whose scenario to tune on (default seed004-arm)")
     p.add_argument("--objective", choices=("tracking", "step"), default="tracking",
                    help="tracking: seed 004's IAE/ITAE/IADU fitness; step: seed 001's step-response bounds")
+    p.add_argument("--plant", choices=("model", "mujoco"), default="model",
+                   help="tracking objective on the closed-form arm model (default, fast) or on the SITL's MuJoCo arm")
     p.add_argument("--generations", type=int, default=10, help="CMA-ES generations (default 10)")
     p.add_argument("--popsize", type=int, default=8, help="candidates per generation (default 8)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: number of cores)")
@@ -57,8 +59,10 @@ def run(args: argparse.Namespace) -> int:
     from uamctl.tune.objectives import ArmStepObjective, ArmTrackingObjective, scenario
     from uamctl.tune.search import run_search, search_space
 
+    if args.plant != "model" and args.objective != "tracking":
+        raise ConfigError("--plant mujoco applies to the tracking objective only")
     dims = search_space(args.law, _bounds(args.param))
-    objective = (ArmTrackingObjective(args.law, scenario(args.study)) if args.objective == "tracking"
+    objective = (ArmTrackingObjective(args.law, scenario(args.study), plant=args.plant) if args.objective == "tracking"
                  else ArmStepObjective(args.law))
     out = args.out or Path("out/tune") / f"{args.law}.toml"
     if out.exists() and out.is_dir():

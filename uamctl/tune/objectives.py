@@ -26,7 +26,13 @@ import numpy as np
 from uamctl.analysis.step_response import StepBounds, step_objective
 from uamctl.config.schema import ConfigError
 from uamctl.control.arm.registry import make_arm_law
-from uamctl.control.arm.tuning import FAILED_FITNESS, FitnessWeights, fitness, simulate_closed_loop
+from uamctl.control.arm.tuning import (
+    FAILED_FITNESS,
+    ClosedLoopRun,
+    FitnessWeights,
+    fitness,
+    simulate_closed_loop,
+)
 from uamctl.control.arm.types import JointReference, JointState
 from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
 from uamctl.model.arm_plant import ServoArm
@@ -86,21 +92,34 @@ def scenario(study: str) -> ArmScenario:
         raise ConfigError(f"no arm tuning scenario for study {study!r}; arm laws tune on: {', '.join(SCENARIOS)}") from None
 
 
+PLANTS = ("model", "mujoco")
+
+
 @dataclass(frozen=True, slots=True)
 class ArmTrackingObjective:
+    """``plant = "model"``: the closed-form :class:`ServoArm` (fast); ``"mujoco"``: the SITL's own
+    MuJoCo arm (``uamctl.study.arm_common.MujocoArm``, the physics the gains will meet; ~10× slower)."""
+
     law: str
     scenario: ArmScenario
     weights: FitnessWeights = field(default_factory=FitnessWeights)
+    plant: str = "model"
+
+    def __post_init__(self) -> None:
+        if self.plant not in PLANTS:
+            raise ConfigError(f"tune plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
 
     def __call__(self, gains: Mapping[str, Any]) -> float:
         vehicle = load_vehicle()
         model = ServoArm.from_vehicle(vehicle)
         sc = self.scenario
-        plant = model.scaled(sc.mass_scale).with_payload(sc.payload_kg)
         try:
             law = make_arm_law(self.law, model, gains)
         except ConfigError:
             return FAILED
+        if self.plant == "mujoco":
+            return self._on_mujoco(law, vehicle, model)
+        plant = model.scaled(sc.mass_scale).with_payload(sc.payload_kg)
         measure, estimator = None, None
         if sc.noise_var_rad2 > 0:
             rng = np.random.default_rng(0)
@@ -112,6 +131,25 @@ class ArmTrackingObjective:
             estimator = KalmanVelocity(model.n_joints, KalmanOptions(measurement_var=sc.noise_var_rad2))
         run = simulate_closed_loop(law, plant, Lspb(sc.q0_rad, sc.qf_rad, sc.tf_s), sc.duration_s, DT_S, sc.disturbance,
                                    measure, estimator)
+        return fitness(run, self.weights)
+
+    def _on_mujoco(self, law: Any, vehicle: Any, model: ServoArm) -> float:
+        from uamctl.study.arm_common import MujocoArm, lspb_reference, run_arm
+
+        sc = self.scenario
+        plant = MujocoArm(vehicle, mass_scale=sc.mass_scale, payload_kg=sc.payload_kg)
+        measure, estimator = None, None
+        if sc.noise_var_rad2 > 0:
+            rng = np.random.default_rng(0)
+            sigma = math.sqrt(sc.noise_var_rad2)
+
+            def measure(q: np.ndarray) -> np.ndarray:
+                return q + rng.normal(0.0, sigma, q.shape)
+
+            estimator = KalmanVelocity(model.n_joints, KalmanOptions(measurement_var=sc.noise_var_rad2))
+        trace = run_arm(law, plant, lspb_reference(Lspb(sc.q0_rad, sc.qf_rad, sc.tf_s)), sc.duration_s, dt_s=DT_S,
+                        disturbance=sc.disturbance, measure=measure, estimator=estimator)
+        run = ClosedLoopRun(trace.t_s, trace.error_rad, trace.torque_nm, np.zeros_like(trace.error_rad), trace.finite)
         return fitness(run, self.weights)
 
 
