@@ -23,6 +23,7 @@ clamped axes and carries ``α = J⁻¹·τ`` (see ``AngularAccelerationCommand``
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -160,3 +161,16 @@ def integrate_with_antiwindup(
     if not math.isfinite(n):
         return value
     return limit if n > limit else -limit if n < -limit else n
+
+
+def integrate_axes(
+    values: list[float], rates: Sequence[float], dt_s: float, limit: float,
+    cmd: AngularAccelerationCommand, pushing: float = 1.0,
+) -> None:
+    """:func:`integrate_with_antiwindup` on each axis of ``values`` in place, against ``cmd``'s
+    saturation flags; ``pushing`` = +1 if a positive integral pushes the torque up, −1 if down."""
+    tq = cmd.torque_frd_nm
+    for i in range(3):
+        values[i] = integrate_with_antiwindup(
+            values[i], rates[i], dt_s, limit, cmd.saturated[i], pushing * math.copysign(1.0, tq[i])
+        )

@@ -22,7 +22,7 @@ from uamctl.config.schema import param
 from uamctl.control.attitude_common import (
     AttitudePlant,
     attitude_errors,
-    integrate_with_antiwindup,
+    integrate_axes,
     to_torque_command,
 )
 from uamctl.control.types import (
@@ -73,12 +73,8 @@ class Ibssmc:
             for i in range(3)
         )
         cmd = to_torque_command(state, err, v, g.plant)  # type: ignore[arg-type]
-        tq = cmd.torque_frd_nm
-        for i in range(3):
-            # χ enters v as −(c1·λ + c2·λ + …)·χ through s: it pushes the torque against its sign.
-            chi[i] = integrate_with_antiwindup(
-                chi[i], e1[i], dt_s, g.integral_limit, cmd.saturated[i], -math.copysign(1.0, tq[i])
-            )
+        # χ enters v as −(c1·λ + c2·λ + …)·χ through s: it pushes the torque against its sign.
+        integrate_axes(chi, e1, dt_s, g.integral_limit, cmd, pushing=-1.0)
         self._updates += 1
         if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
             self._saturated_steps += 1

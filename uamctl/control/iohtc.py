@@ -60,7 +60,7 @@ from uamctl.config.schema import param
 from uamctl.control.attitude_common import (
     AttitudePlant,
     attitude_errors,
-    integrate_with_antiwindup,
+    integrate_axes,
     to_torque_command,
 )
 from uamctl.control.types import (
@@ -140,11 +140,7 @@ class Iohtc:
             rates[i] = -g.k3[i] * sa - g.k4[i] * ss
             s3[i] = s
         cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
-        tq = cmd.torque_frd_nm
-        for i in range(3):
-            th[i] = integrate_with_antiwindup(
-                th[i], rates[i], dt_s, g.integral_limit, cmd.saturated[i], math.copysign(1.0, tq[i])
-            )
+        integrate_axes(th, rates, dt_s, g.integral_limit, cmd)
         self._updates += 1
         if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
             self._saturated_steps += 1

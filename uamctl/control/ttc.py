@@ -13,14 +13,13 @@ the two compare on the same plant with the same gains. ϑ anti-windup as IOHTC.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from uamctl.config.schema import param
 from uamctl.control.attitude_common import (
     AttitudePlant,
     attitude_errors,
-    integrate_with_antiwindup,
+    integrate_axes,
     to_torque_command,
 )
 from uamctl.control.sliding import sig, sign
@@ -72,11 +71,7 @@ class Ttc:
             v[i] = -g.k1[i] * sig(e1[i], 1.0 / 3.0) - g.k2[i] * sig(e2[i], 0.5) + th[i]
             rates[i] = -g.k3[i] * sign(e1[i]) - g.k4[i] * sign(e2[i])
         cmd = to_torque_command(state, err, (v[0], v[1], v[2]), g.plant)
-        tq = cmd.torque_frd_nm
-        for i in range(3):
-            th[i] = integrate_with_antiwindup(
-                th[i], rates[i], dt_s, g.integral_limit, cmd.saturated[i], math.copysign(1.0, tq[i])
-            )
+        integrate_axes(th, rates, dt_s, g.integral_limit, cmd)
         self._updates += 1
         if cmd.saturated[0] or cmd.saturated[1] or cmd.saturated[2]:
             self._saturated_steps += 1
