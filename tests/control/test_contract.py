@@ -116,10 +116,22 @@ def test_position_degenerate_inputs(name):
 # ---------------------------------------------------------------- attitude laws
 
 
+def _attitude_law(name, form):
+    """The law with ``plant.error_form = form``; None where the law refuses the form (PX4's PID
+    takes only its own quaternion error: asserted refused, not silently ignored)."""
+    if name == "pid" and form != "quaternion":
+        with pytest.raises(ConfigError, match="error_form"):
+            make_attitude_law(name, {"plant": {"error_form": form}})
+        return None
+    return make_attitude_law(name, {"plant": {"error_form": form}})
+
+
 @pytest.mark.parametrize("name", ATT)
 @pytest.mark.parametrize("form", ["quaternion", "euler"])
 def test_attitude_zero_in_zero_out_and_status(name, form):
-    law = make_attitude_law(name, {"plant": {"error_form": form}})
+    law = _attitude_law(name, form)
+    if law is None:
+        return
     assert isinstance(law, AttitudeLaw)
     q = quat_from_euler(0.2, -0.1, 1.0)
     for _ in range(5):
@@ -165,7 +177,9 @@ quat = st.tuples(small, small, small, small).filter(lambda q: sum(x * x for x in
 @settings(max_examples=40, deadline=None)
 @given(q=quat, qd=quat, w=vec, wd=vec, ad=vec, d=vec, h=dt)
 def test_attitude_finite_and_within_limits(name, form, q, qd, w, wd, ad, d, h):
-    law = make_attitude_law(name, {"plant": {"error_form": form}})
+    law = _attitude_law(name, form)
+    if law is None:
+        return
     mt = law.gains.plant.max_torque_nm
     j = law.gains.plant.inertia_kg_m2
     for _ in range(2):
@@ -227,3 +241,10 @@ def test_quaternion_input_need_not_be_normalized():
     b = law.update(AttitudeState(tuple(3.0 * x for x in q), (0.0, 0.0, 0.0)), AttitudeReference((2.0, 0.0, 0.0, 0.0)), 0.004)
     assert a.torque_frd_nm == pytest.approx(b.torque_frd_nm)
     assert quat_normalize((0.0, 0.0, 0.0, 0.0)) == (1.0, 0.0, 0.0, 0.0)
+
+
+def test_pid_attitude_refuses_the_euler_error_form_it_cannot_honour():
+    # declared-but-ignored is a defect: PX4's PID has its own quaternion error, so 'euler' is refused
+    with pytest.raises(ConfigError, match="attitude.pid.plant.error_form = 'euler'"):
+        make_attitude_law("pid", {"plant": {"error_form": "euler"}})
+    assert make_attitude_law("pid", {"plant": {"error_form": "quaternion"}}).gains.plant.error_form == "quaternion"

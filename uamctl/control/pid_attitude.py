@@ -19,6 +19,9 @@ pseudo-inverse mix on ``vehicle_default.toml``'s rotors (``sitl.px4.control_allo
 unit roll/pitch torque into 6.0 N·m and a unit yaw torque into 0.768 N·m; over the inertia of
 ``AttitudePlant`` that is (242, 242, 18.9) rad/s². Re-derive it for another vehicle. ``torque = J·α`` clamped to the plant's limits.
 No gyroscopic or disturbance compensation (PX4 has none): the integrator does that work.
+**Error form**: PX4's quaternion error is the law itself, so ``plant.error_form`` must stay
+``"quaternion"``; ``"euler"`` (Messaoui 2023's form, which the other attitude laws honour) is
+refused with a ConfigError rather than silently ignored.
 On a PX4 vehicle, through ``uamctl.control.rate_command`` (``ω_cmd = ω + τ_r·α`` with PX4's own
 τ_r), the P part gives ``ω_cmd ≈ ω_sp``: the chain reduces to PX4's own attitude controller,
 which is what a PX4 user compares against.
@@ -29,7 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from uamctl.config.schema import param
+from uamctl.config.schema import ConfigError, param
 from uamctl.control.attitude_common import AttitudePlant
 from uamctl.control.law_status import FlightLawBase
 from uamctl.control.rotation import (
@@ -93,6 +96,10 @@ class PidAttitude(FlightLawBase):
     def __init__(self, gains: PidAttitudeGains | None = None) -> None:
         self.gains = gains or PidAttitudeGains()
         g = self.gains
+        if g.plant.error_form != "quaternion":
+            raise ConfigError(f"attitude.pid.plant.error_form = {g.plant.error_form!r}: PX4's PID attitude law "
+                              "works on its own quaternion error (MC_* attitude P, AttitudeControl.cpp); only "
+                              "'quaternion' applies to it (Messaoui 2023's Euler errors are for iohtc, ttc, ibssmc, bsc)")
         kp = list(g.attitude_p)
         self._yaw_w = min(max(g.yaw_weight, 0.0), 1.0)
         if self._yaw_w > 1e-4:
