@@ -70,11 +70,13 @@ payload_kg = 0.05
 
 def test_study_seeds_refusals(tmp_path, capsys):
     assert main(["study", "seed002-arm", "--seeds", "3", "--out", str(tmp_path)]) == 2
-    assert "has no campaign" in capsys.readouterr().err
+    assert "seed002-arm is deterministic" in capsys.readouterr().err
+    assert main(["study", "seed004-arm", "--seeds", "0", "--out", str(tmp_path)]) == 2
+    assert main(["study", "seed001-attitude", "--stand-seeds", "0", "--out", str(tmp_path)]) == 2
     g = tmp_path / "g.toml"
     g.write_text("[attitude.iohtc]\nk = [2.0, 2.0, 0.5]\n")
-    assert main(["study", "seed000-square", "--gains", str(g), "--out", str(tmp_path)]) == 2
-    assert "add --seeds N" in capsys.readouterr().err
+    assert main(["study", "seed000-square", "--gains", str(g), "--seeds", "1", "--out", str(tmp_path)]) == 2
+    assert "give --seeds N >= 2" in capsys.readouterr().err
     # seed001-attitude's own 'tuned' rows take the file without --seeds, but need both tables
     assert main(["study", "seed001-attitude", "--gains", str(g), "--out", str(tmp_path)]) == 2
     assert r"missing: [attitude.ibssmc]" in capsys.readouterr().err

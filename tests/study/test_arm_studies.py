@@ -159,7 +159,7 @@ def test_seed004_takes_tuned_gains_from_a_gains_file(tmp_path):
 def test_seed004_stewart_short(tmp_path):
     """The paper's own plant: every row on both noise readings and noise-free, CIs around the
     seed mean, the figures written; the noise-free SMC laws converge into the band."""
-    ctx = StudyContext(out_dir=tmp_path, duration_scale=0.06, make_figures=True)
+    ctx = StudyContext(out_dir=tmp_path, duration_scale=0.06, make_figures=True, seeds=2)
     r = get_study("seed004-stewart").run(ctx)
     assert set(r.metrics) == {"noise", "noise_mm2", "noise_free"}
     rows = {"abstgsmc (paper reconstruction)", "abstgsmc (product)", "ansmc", "pid (six-channel)"}

@@ -73,7 +73,16 @@ CLAIMS: dict[str, tuple[tuple[str, str, str], ...]] = {
     "seed000-spiral": (("gftsmc", "ftsmc", "rms_m"), ("gftsmc", "smc", "rms_m")),
     "seed001-attitude": (("iohtc", "ibssmc", "iadu_roll"), ("iohtc", "ibssmc", "iadu_pitch"),
                          ("iohtc", "ibssmc", "iadu_yaw"), ("iohtc", "ibssmc", "ise")),
+    # Barghandan 2023: the proposed law converges first (< 1.5 s), then ANSMC (3 s), PID never
+    "seed004-arm": (("abstgsmc", "ansmc", "convergence_time_s"), ("abstgsmc", "pid", "convergence_time_s"),
+                    ("abstgsmc (paper reconstruction)", "ansmc", "convergence_time_s"),
+                    ("abstgsmc (tuned)", "ansmc (tuned)", "convergence_time_s"),
+                    ("abstgsmc (tuned)", "pid (tuned)", "convergence_time_s"),
+                    ("abstgsmc", "ansmc", "steady_rms_second_half"),
+                    ("abstgsmc (tuned)", "ansmc (tuned)", "steady_rms_second_half")),
 }
+# Where a study's claims are judged, if not in every condition (the paper's claim is under its noise).
+CLAIM_CONDITIONS: dict[str, tuple[str, ...]] = {"seed004-arm": ("noise", "noise_kf_position")}
 
 
 def with_tuned(spec: CampaignSpec, gains: Path) -> CampaignSpec:

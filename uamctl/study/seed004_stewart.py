@@ -25,8 +25,9 @@ a design, not a search, so no law here is tuned more than another.
 length* (the platform's sensors are on its actuators), sampled at 5 ms (the paper's); the
 pose-space laws see the forward kinematics of the noisy lengths, and every law's velocity is the
 Kalman filter's (:class:`uamctl.estimation.kalman.KalmanVelocity` told that variance).
-``noise_free``: true pose and velocity. Several seeds (the noise draws); per row the mean over
-seeds with a percentile-bootstrap 95 % CI (:func:`uamctl.analysis.metrics.bootstrap_ci`).
+``noise_free``: true pose and velocity. ``StudyContext.seeds`` seeds (the noise draws; ``uamctl
+study``'s default 10); per row the mean over seeds with a percentile-bootstrap 95 % CI
+(:func:`uamctl.analysis.metrics.bootstrap_ci`).
 
 **Trajectory** (the paper's is only in its Fig. 5, lost): pose sinusoids about the home pose,
 started from home, so the run starts with an error of 40 mm in x, 30 mm in z and 0.08 rad in β.
@@ -63,7 +64,6 @@ AMPLITUDE = np.array([0.04, 0.04, 0.03, 0.08, 0.08, 0.10])
 OMEGA = np.array([1.0, 1.0, 1.5, 1.0, 1.0, 0.8])
 PHASE = np.array([math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0])
 COORDS = ("x", "y", "z", "alpha", "beta", "gamma")
-DEFAULT_SEEDS = 5
 PID_OMEGA_N = 45.0  # rad/s on the lightest leg-space mode (pid_gains says why)
 CT = "convergence_time_s"
 LAWS: dict[str, tuple[str, dict[str, object], str]] = {
@@ -152,8 +152,8 @@ class Seed004Stewart:
     name = "seed004-stewart"
     title = "Barghandan 2023 on its Stewart platform (Appendix B, MuJoCo): ABST-GSMC vs ANSMC vs six-channel PID, noise var 0.0005, 5 ms"
 
-    def __init__(self, seeds: int = DEFAULT_SEEDS) -> None:
-        self.seeds = seeds
+    def __init__(self, seeds: int | None = None) -> None:
+        self.seeds = seeds  # None: the context's (``uamctl study --seeds``, default 10: SEEDS in registry.py)
 
     def run(self, ctx: StudyContext) -> StudyResult:
         t_start = time.perf_counter()
@@ -163,7 +163,7 @@ class Seed004Stewart:
         pref = pose_reference(home)
         lref = leg_reference(geometry, pref)
         duration = DURATION_S * ctx.duration_scale
-        n_seeds = self.seeds if ctx.duration_scale >= 1.0 else min(self.seeds, 2)
+        n_seeds = self.seeds if self.seeds is not None else ctx.seeds
         seeds = [ctx.seed + k for k in range(n_seeds)]
         gains_pid = pid_gains(geometry, PID_OMEGA_N)
         res = StudyResult(self.name, self.title,
