@@ -4,7 +4,7 @@ A campaign file (TOML)::
 
     [campaign]
     name = "gusty-square"
-    laws = ["gftsmc", "ftsmc", "smc", "pid"]        # or tables: {law = "iohtc", label = "iohtc-tuned", gains = "t.toml"}
+    laws = ["gftsmc", "ftsmc", "smc", "pid"]        # or tables: {law = "gftsmc", label = "gftsmc-tuned", gains = "t.toml"}
     seed = 0                                         # the campaign's seed: run i of a condition samples from (seed, condition, i)
 
     [scenario]
