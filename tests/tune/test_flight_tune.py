@@ -101,3 +101,14 @@ def test_cli_tune_compare_refuses_mixed_kinds_and_bad_names(tmp_path, capsys):
     assert main(["tune"]) == 2
     assert "name a law to tune" in capsys.readouterr().err
     assert main(["tune", "iohtc", "--seeds", "0"]) == 2
+    for bad in ("1,1", "-1", "a", "0,-2", ""):
+        assert main(["tune", "iohtc", "--seeds", bad]) == 2, bad
+
+
+def test_tune_seed_sets_are_explicit_and_default_to_three():
+    from uamctl.cli.tune import DEFAULT_SEEDS, seed_set, seeds_text
+
+    assert DEFAULT_SEEDS == (0, 1, 2)
+    assert seed_set("4") == (0, 1, 2, 3) and seeds_text((0, 1, 2, 3)) == "4"
+    assert seed_set("3,7, 9") == (3, 7, 9) and seeds_text((3, 7, 9)) == "3,7,9"
+    assert seed_set(seeds_text((5,))) == (5,) and seed_set("5,") == (5,)

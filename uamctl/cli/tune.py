@@ -61,13 +61,40 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=None, help="parallel evaluations (default: the cores)")
     p.add_argument("--executor", choices=("local", "ray"), default="local", help="where evaluations run (default local)")
     p.add_argument("--address", default=None, help="Ray cluster to join (with --executor ray)")
-    p.add_argument("--seeds", type=int, default=1,
-                   help="flight plant: SITL seeds each evaluation averages over (default 1: seed 0)")
+    p.add_argument("--seeds", default=str(len(DEFAULT_SEEDS)), metavar="N|S1,S2,...",
+                   help="flight plant: the SITL seeds (estimator noise) each evaluation averages its objective over, the "
+                        "same for every law: N = seeds 0..N-1, or a list S1,S2,... (one seed S: 'S,'; default 3: seeds 0, 1, 2)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=LO:HI", help="search bounds of one gain")
     p.add_argument("--out", type=Path, default=None,
                    help="gains TOML to write (default out/tune/LAW.toml, with --compare out/tune/compare.toml)")
     p.set_defaults(func=run)
+
+
+DEFAULT_SEEDS = (0, 1, 2)  # >= 3 seeds per evaluation: one seed's noise draw tunes gains to that draw
+
+
+def seed_set(text: str) -> tuple[int, ...]:
+    """``--seeds``: ``N`` (seeds 0..N-1) or ``S1,S2,...`` (those seeds, distinct, >= 0)."""
+    try:
+        if "," not in text:
+            n = int(text)
+            if not 1 <= n <= 1000:
+                raise ConfigError(f"--seeds: need 1..1000 seeds, got {n}")
+            return tuple(range(n))
+        seeds = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"--seeds: expected N or S1,S2,... (integers), got {text!r}") from None
+    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"--seeds: seeds must be distinct integers >= 0, got {text!r}")
+    return seeds
+
+
+def seeds_text(seeds: tuple[int, ...]) -> str:
+    """The ``--seeds`` argument that gives ``seeds`` (``N`` for 0..N-1; one other seed S as ``S,``)."""
+    if seeds == tuple(range(len(seeds))):
+        return str(len(seeds))
+    return ",".join(map(str, seeds)) + ("," if len(seeds) == 1 else "")
 
 
 FLIGHT_ONLY = {"iohtc", "ttc", "ibssmc", "bsc", "gftsmc", "ftsmc", "smc"}
@@ -120,7 +147,7 @@ def _objective(t: Target, args: argparse.Namespace):  # type: ignore[no-untyped-
     from uamctl.tune.flight import AttitudeStepObjective, PositionTrackingObjective
     from uamctl.tune.search import Assembled
 
-    seeds = tuple(range(args.seeds))
+    seeds = tuple(args.seeds)
     inner = AttitudeStepObjective(t.law, seeds=seeds) if t.kind == "attitude" else PositionTrackingObjective(t.law, seeds=seeds)
     return Assembled(inner, t.kind, t.law)
 
@@ -130,8 +157,8 @@ def _describe(t: Target, args: argparse.Namespace) -> str:
         return f"{t.objective} on {args.study if t.objective == 'tracking' else 'a 0.3 rad joint step'}"
     if t.kind == "attitude":
         return (f"step on the flight plant (0.2/−0.2/0.3 rad roll/pitch/yaw step from a 2 m hover, 5 s; "
-                f"{args.seeds} seed(s))")
-    return f"tracking on the flight plant (12 s of the square from the seed000 hover; {args.seeds} seed(s))"
+                f"SITL seeds {seeds_text(args.seeds)})")
+    return f"tracking on the flight plant (12 s of the square from the seed000 hover; SITL seeds {seeds_text(args.seeds)})"
 
 
 def _table(t: Target, tuned: dict[str, Any], better: bool) -> tuple[str, dict[str, Any]]:
@@ -168,8 +195,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("name a law to tune, or --compare LAW1,LAW2,...")
     if len(set(names)) != len(names):
         raise ConfigError(f"--compare: a law is named twice ({args.compare})")
-    if args.seeds < 1:
-        raise ConfigError("--seeds must be >= 1")
+    args.seeds = seed_set(str(args.seeds))
     if args.generations < 1 or args.popsize < 2:
         raise ConfigError(f"need generations >= 1 and popsize >= 2, got {args.generations} and {args.popsize}")
     if args.workers is not None and args.workers < 1:
@@ -217,9 +243,13 @@ def run(args: argparse.Namespace) -> int:
             kind, full = _table(t, dict(res.tuned_gains), better)
             cmd = (f"uamctl tune {'--compare ' + args.compare if args.compare else t.law} --objective {t.objective} "
                    f"--plant {t.plant} --generations {args.generations} --popsize {args.popsize} --seed {args.seed}"
-                   + (f" --study {args.study}" if t.kind == "arm" else f" --seeds {args.seeds}"))
+                   + (f" --study {args.study}" if t.kind == "arm" else f" --seeds {seeds_text(args.seeds)}"))
+            budget = (f"budget: {args.generations} generations x {args.popsize} candidates + the start = "
+                      f"{res.evaluations} evaluations" + ("" if t.kind == "arm" else
+                                                          f", each the mean over SITL seeds {list(args.seeds)}"))
             texts.append(gains_toml(kind, t.law, full, [
                 cmd,
+                f"{budget}; CMA-ES seed {args.seed}; made {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}",
                 f"objective: start (default gains) {res.start_objective:.6g}, tuned {res.tuned_objective:.6g}, "
                 f"{res.evaluations} evaluations" + (f" ({res.failed_evaluations} failed)" if res.failed_evaluations else "")
                 + ("" if better else "; no improvement: the defaults are kept"),
@@ -243,6 +273,7 @@ def run(args: argparse.Namespace) -> int:
         load_gains_file(out, t.kind, t.law)  # what we wrote must load back
     if len(rows) > 1:
         print(f"\nequal budget: {args.generations} generations x {args.popsize}, CMA-ES seed {args.seed}, "
+              f"SITL seeds {list(args.seeds)} for every law, "
               f"objective {targets[0].objective} ({targets[0].plant}), {time.perf_counter() - t_all:.0f} s in all")
         print(f"{'law':10s} {'start J':>12s} {'tuned J':>12s} {'evaluations':>12s} {'time s':>8s}")
         for law, j0, j1, n, dt in rows:
