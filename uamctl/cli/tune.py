@@ -157,8 +157,8 @@ def _describe(t: Target, args: argparse.Namespace) -> str:
         return f"{t.objective} on {args.study if t.objective == 'tracking' else 'a 0.3 rad joint step'}"
     if t.kind == "attitude":
         return (f"step on the flight plant (0.2/−0.2/0.3 rad roll/pitch/yaw step from a 2 m hover, 5 s; "
-                f"SITL seeds {seeds_text(args.seeds)})")
-    return f"tracking on the flight plant (12 s of the square from the seed000 hover; SITL seeds {seeds_text(args.seeds)})"
+                f"SITL seeds {list(args.seeds)})")
+    return f"tracking on the flight plant (12 s of the square from the seed000 hover; SITL seeds {list(args.seeds)})"
 
 
 def _table(t: Target, tuned: dict[str, Any], better: bool) -> tuple[str, dict[str, Any]]:
