@@ -3,29 +3,37 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+NATIVE := $(VENV)/.native
 
 .PHONY: bench-table demo test bench lint typecheck venv clean
 
-venv: $(STAMP)
+venv: $(NATIVE)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+# The SITL's optional compiled piece (setup.py, sitl/servo/_firmware.c): rebuilt in place when its
+# source changes (the editable install built it once). Without a C compiler the build is skipped
+# and the SITL uses the Python step (the same results).
+$(NATIVE): $(STAMP) sitl/servo/_firmware.c
+	$(BIN)/python setup.py -q build_ext --inplace
+	touch $(NATIVE)
+
+demo: $(NATIVE)
 	$(BIN)/uamctl demo
 
-test: $(STAMP)
+test: $(NATIVE)
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)
+bench: $(NATIVE)
 	@for f in benchmarks/[!_]*.py; do case $$f in */profile_*|*/perf_table.py) continue;; esac; \
 		echo "# $$f" >&2; $(BIN)/python $$f || exit 1; done
 
 # issue 13's table in one run (each row beside its baseline); profiles: benchmarks/profile_*.py
-bench-table: $(STAMP)
+bench-table: $(NATIVE)
 	$(BIN)/python benchmarks/perf_table.py
 
 lint: $(STAMP)
@@ -36,4 +44,4 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info sitl/servo/_firmware*.so

@@ -52,10 +52,12 @@ def goal_ticks(rad: float) -> bytes:
 
 
 def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s: float = 0.001,
-              time_physics: bool = False) -> tuple[float, dict]:
+              time_physics: bool = False, record: list[np.ndarray] | None = None) -> tuple[float, dict]:
     """Run the hover; returns (wall seconds of the flight, final-state summary with ``cpu_s``, the
     thread CPU time of the flight, and with ``time_physics`` ``physics_cpu_s``, that of its
-    ``Plant.advance`` calls: two clock reads per call, so not in the headline runs)."""
+    ``Plant.advance`` calls: two clock reads per call, so not in the headline runs). ``record``:
+    a list that gets the truth (time, position, velocity, attitude, rates, joints, rotors) and
+    the servos' voltages after every 50 ms of the flight (the equality tests compare flights)."""
     rt = build_sitl(SitlOptions(udp=False, seed=seed, physics_dt_s=physics_dt_s))
     sim = rt.sim
     stack = sim.stack
@@ -102,6 +104,12 @@ def fly_hover(duration_s: float, with_mavlink: bool, seed: int = 0, physics_dt_s
                 d.write(116, goal_ticks(home[j] + 0.4 * math.sin(0.5 * now + j)), now)
         k += 1
         sim.step_until(now + 0.05)
+        if record is not None:
+            tr = sim.truth
+            record.append(np.concatenate(([tr.time_s], tr.position_ned_m, tr.velocity_ned_m_s, tr.q_wxyz,
+                                          tr.angular_velocity_frd_rad_s, tr.joint_position_rad, tr.joint_velocity_rad_s,
+                                          tr.rotor_thrust_n, [d.voltage_v for d in devices],
+                                          [d.temperature_c for d in devices])))
         if with_mavlink:
             sim.endpoints[0].server.data_to_send()
     wall = time.perf_counter() - t0

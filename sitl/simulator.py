@@ -224,11 +224,24 @@ class Simulator:
                 self._next_control = s + self._control_every
             if s >= self._next_servo:
                 if self.servo_bus is not None:
-                    v = self.servo_bus.voltages(plant.servo_positions_rad(), plant.servo_velocities_rad_s(), self.time_s)
-                    plant.set_servo_voltages(v)
+                    self._servo_update()
                 self._next_servo = s + self._servo_every
             if s >= self._next_io:
                 self._next_io = self._service_io()
+
+    def _servo_update(self) -> None:
+        """The servo firmware on the joint state, its terminal volts to the plant; on plain lists
+        when both sides offer them (``Plant.servo_state_lists``, ``ServoBus.voltages_list``: the
+        same floats without three arrays built and taken apart)."""
+        plant, bus = self.plant, self.servo_bus
+        assert bus is not None
+        state = getattr(plant, "servo_state_lists", None)
+        as_list = getattr(bus, "voltages_list", None)
+        if state is not None and as_list is not None:
+            q, qd = state()
+            plant.set_servo_voltages(as_list(q, qd, self.time_s))
+        else:
+            plant.set_servo_voltages(bus.voltages(plant.servo_positions_rad(), plant.servo_velocities_rad_s(), self.time_s))
 
     def _control_update(self) -> None:
         now = self.time_s

@@ -183,6 +183,7 @@ class Plant:
         self._rng = np.random.default_rng(seed)
         self._motor = MotorConstants.from_vehicle(vehicle)
         self._grip = gripper_geometry(vehicle)
+        self._grip_closed_rad, self._grip_gap_per_rad_m = self._grip.closed_rad, self._grip.gap_per_rad_m
         self.n_joints = n_links
         self.n_servos = n_links + 1
         self.servo_ids = tuple(lk.servo_id for lk in vehicle.arm.links) + (vehicle.arm.gripper.servo_id,)
@@ -381,8 +382,12 @@ class Plant:
 
         A non-finite voltage or a wrong count is the caller's bug and raises ``ValueError``.
         """
-        vv = v.tolist() if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.ndim == 1 \
-            else [float(x) for x in v]  # type: ignore[union-attr,arg-type]
+        if type(v) is list and all(type(x) is float for x in v):
+            vv = v   # the servo bus's list (Simulator: voltages_list)
+        elif isinstance(v, np.ndarray) and v.dtype == np.float64 and v.ndim == 1:
+            vv = v.tolist()
+        else:
+            vv = [float(x) for x in v]  # type: ignore[union-attr,arg-type]
         if len(vv) != self.n_servos or not math.isfinite(sum(vv)):
             raise ValueError(f"set_servo_voltages: need {self.n_servos} finite voltages, got {v!r}")
         s = self._supply_v
@@ -624,6 +629,18 @@ class Plant:
         out = v[self._jv_arm]
         out.append(v[self._jv_grip] / self._grip.gap_per_rad_m)
         return np.array(out)
+
+    def servo_state_lists(self) -> tuple[list[float], list[float]]:
+        """:meth:`servo_positions_rad` and :meth:`servo_velocities_rad_s` as plain lists (the
+        simulator's servo update: the firmware takes floats, no array is built)."""
+        q = self._qpos.tolist()
+        qs = q[self._jq_arm]
+        gpr = self._grip_gap_per_rad_m   # GripperGeometry.servo_rad and gap_per_rad_m, inlined
+        qs.append(self._grip_closed_rad + q[self._jq_grip] / gpr)
+        v = self._qvel.tolist()
+        vs = v[self._jv_arm]
+        vs.append(v[self._jv_grip] / gpr)
+        return qs, vs
 
     def servo_torques_nm(self) -> np.ndarray:
         """Torque each servo's motor applies at its output (actuator force), servo-ID order."""

@@ -45,6 +45,7 @@ from uamctl.dynamixel.protocol import (
 from uamctl.model.servo_motor import MotorConstants, output_torque_nm
 from uamctl.model.vehicle import Vehicle
 
+from . import firmware_bank
 from .device import EmulatedServo, ServoEmulatorConfig
 
 BITS_PER_BYTE = 10  # 8N1
@@ -117,6 +118,8 @@ class ServoBus:
             i: EmulatedServo(i, self.motor, table=table, config=cfg, eeprom=eeprom) for i in self.ids
         }
         self._order = [self.devices[i] for i in self.ids]
+        self.step_servos: firmware_bank.StepServos = firmware_bank.step_servos
+        """The firmware step of the whole bus (compiled if built: ``sitl.servo.firmware_bank``)."""
         self._line_baud = self.baud
         self.parser = PacketParser(inter_byte_timeout_s=INTER_BYTE_TIMEOUT_S)
         self.line = ServoLineFaults()
@@ -146,7 +149,13 @@ class ServoBus:
         qd = np.asarray(joint_vel_rad_s, dtype=float)
         if q.shape != (len(self.ids),) or qd.shape != q.shape:
             raise ValueError(f"voltages: need {len(self.ids)} joint angles and speeds, got {q.shape}, {qd.shape}")
-        return np.array([dev.step(qk, qdk, now_s) for dev, qk, qdk in zip(self._order, q.tolist(), qd.tolist(), strict=True)])
+        return np.array(self.step_servos(self._order, q.tolist(), qd.tolist(), now_s))
+
+    def voltages_list(self, joint_pos_rad: list[float], joint_vel_rad_s: list[float], now_s: float) -> list[float]:
+        """:meth:`voltages` on plain lists (the simulator's path: no array in, none out)."""
+        if len(joint_pos_rad) != len(self.ids) or len(joint_vel_rad_s) != len(self.ids):
+            raise ValueError(f"voltages: need {len(self.ids)} joint angles and speeds, got {len(joint_pos_rad)}, {len(joint_vel_rad_s)}")
+        return self.step_servos(self._order, joint_pos_rad, joint_vel_rad_s, now_s)
 
     def advance_bench(self, now_s: float) -> None:
         """Integrate the bench plant up to ``now_s`` (no-op without one)."""

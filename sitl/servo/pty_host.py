@@ -94,6 +94,10 @@ class PtyServoHost:
         with self.lock:
             return self.bus.voltages(joint_pos_rad, joint_vel_rad_s, now_s)
 
+    def voltages_list(self, joint_pos_rad: list[float], joint_vel_rad_s: list[float], now_s: float) -> list[float]:
+        with self.lock:
+            return self.bus.voltages_list(joint_pos_rad, joint_vel_rad_s, now_s)
+
     # --------------------------------------------------------------- byte pump
     def _read_master(self) -> None:
         try:
