@@ -15,10 +15,10 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	touch $(STAMP)
 
-# The SITL's optional compiled piece (setup.py, sitl/servo/_firmware.c): rebuilt in place when its
-# source changes (the editable install built it once). Without a C compiler the build is skipped
+# The SITL's optional compiled pieces (setup.py, sitl/*/_*.c): rebuilt in place when their
+# sources change (the editable install built it once). Without a C compiler the build is skipped
 # and the SITL uses the Python step (the same results).
-$(NATIVE): $(STAMP) sitl/servo/_firmware.c
+$(NATIVE): $(STAMP) sitl/servo/_firmware.c sitl/physics/_readout.c
 	$(BIN)/python setup.py -q build_ext --inplace
 	touch $(NATIVE)
 
@@ -44,4 +44,4 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) build *.egg-info sitl/servo/_firmware*.so
+	rm -rf $(VENV) build *.egg-info sitl/servo/_firmware*.so sitl/physics/_readout*.so

@@ -77,11 +77,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from sitl import native
 from sitl.physics.disturbances import Disturbances, PointMass
 from sitl.physics.frames import (
     ned_to_enu,
@@ -103,6 +105,7 @@ SPARE_MASS_SLOTS = 2
 _GRASP_CLOSE_MARGIN_M = 0.003   # gap within this of the payload diameter = fingers on it
 _GRASP_RELEASE_MARGIN_M = 0.008  # opened this far past the diameter = let go
 _FLU = np.array([1.0, -1.0, -1.0])  # FRD <-> FLU component signs (see sitl.physics.frames)
+_READOUT: Any = native.load("sitl.physics._readout")   # Plant.truth's flat buffer in C, if built
 
 
 def true_vehicle(vehicle: Vehicle, disturbances: Disturbances) -> Vehicle:
@@ -184,6 +187,8 @@ class Plant:
         self._motor = MotorConstants.from_vehicle(vehicle)
         self._grip = gripper_geometry(vehicle)
         self._grip_closed_rad, self._grip_gap_per_rad_m = self._grip.closed_rad, self._grip.gap_per_rad_m
+        self._readout: Any = _READOUT
+        """The compiled truth readout (``sitl.physics._readout``), None: the Python one."""
         self.n_joints = n_links
         self.n_servos = n_links + 1
         self.servo_ids = tuple(lk.servo_id for lk in vehicle.arm.links) + (vehicle.arm.gripper.servo_id,)
@@ -657,6 +662,41 @@ class Plant:
 
     def truth(self) -> TruthState:
         """Ground truth now (NED/FRD; see the module docstring for the timing of each field)."""
+        if self._readout is None:
+            return self.truth_python()
+        tm, kw = self._tmax, self._wmax * math.sqrt(self._inv_tmax_scaled)
+        nj = self.n_joints
+        buf = np.empty(30 + 2 * nj)
+        grip, on_ground = self._readout.truth_flat(
+            buf, self._qpos, self._qvel, self._qacc, self._sensordata, self._act, self._gimbal, self.pivot_height_m,
+            self._accel_adr, self._touch_adr, tm, kw, self._jq_arm.start, self._jv_arm.start, nj, self._payload_qpos,
+            self._jq_grip)
+        return self._truth_from(buf, grip, on_ground)
+
+    def _truth_from(self, buf: np.ndarray, gripper_opening_m: float, on_ground: bool) -> TruthState:
+        nj = self.n_joints
+        j = 19 + nj
+        r = j + nj
+        return TruthState(
+            self.data.time,
+            buf[0:3],
+            buf[3:6],
+            buf[6:10],
+            buf[10:13],
+            buf[13:16],
+            buf[16:19],
+            buf[19:j],
+            buf[j:r],
+            gripper_opening_m,
+            buf[r:r + 4],
+            buf[r + 4:r + 8],
+            on_ground,
+            self._attached,
+            buf[r + 8:r + 11],
+        )
+
+    def truth_python(self) -> TruthState:
+        """:meth:`truth` in Python (what ``sitl/physics/_readout.c`` computes, bit for bit)."""
         # One list copy per MjData array, plain float arithmetic, then one numpy array whose
         # slices are the TruthState's vectors (views of a buffer of their own, not of MjData):
         # the cheapest way in Python to build the ~11 small arrays a TruthState carries.
@@ -685,7 +725,6 @@ class Plant:
         sq = math.sqrt
         a = self._payload_qpos
         t0 = self._touch_adr
-        nj = self.n_joints
         flat = [py, px, -pz, vy, vx, -vz, c0 / n, c1 / n, c2 / n, c3 / n, wx, -wy, -wz, dwx, -dwy, -dwz,
                 ax, -ay, -az]
         flat += qp[self._jq_arm]
@@ -693,26 +732,7 @@ class Plant:
         flat += [kw * sq(x) for x in th]
         flat += th
         flat += (qp[a + 1], qp[a], -qp[a + 2])
-        buf = np.array(flat)
-        j = 19 + nj
-        r = j + nj
-        return TruthState(
-            self.data.time,
-            buf[0:3],
-            buf[3:6],
-            buf[6:10],
-            buf[10:13],
-            buf[13:16],
-            buf[16:19],
-            buf[19:j],
-            buf[j:r],
-            qp[self._jq_grip],
-            buf[r:r + 4],
-            buf[r + 4:r + 8],
-            any(sd[t0:t0 + 4]),
-            self._attached,
-            buf[r + 8:r + 11],
-        )
+        return self._truth_from(np.array(flat), qp[self._jq_grip], any(sd[t0:t0 + 4]))
 
     def total_mass_kg(self) -> float:
         """Mass the rotors carry now: every body of the vehicle tree plus an attached payload."""

@@ -11,16 +11,16 @@ runs both):
   the install still succeeds). It does the common paths itself and calls the Python methods for
   the rest, so the Python object stays the one source of truth.
 
-``step_servos`` is the compiled one when it imports, unless ``UAMCTL_SITL_NATIVE=0`` (to measure
-or debug the Python path); ``NATIVE`` says which was chosen.
+``step_servos`` is the compiled one when it is built, unless ``UAMCTL_SITL_NATIVE=0``
+(``sitl.native``); ``NATIVE`` says which was chosen.
 """
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
+from sitl import native
 from uamctl.dynamixel import control_table as ct
 
 from .device import EmulatedServo
@@ -34,13 +34,12 @@ def step_servos_python(devices: list[EmulatedServo], q_rad: list[float], qd_rad_
     return [dev.step(q, qd, now_s) for dev, q, qd in zip(devices, q_rad, qd_rad_s, strict=True)]
 
 
-def load_native() -> StepServos | None:
-    """The compiled step, configured with the control table's constants; None if not built."""
-    try:
-        from sitl.servo import _firmware  # type: ignore[attr-defined]
-    except ImportError:
+def load_native(*, force: bool = False) -> StepServos | None:
+    """The compiled step, configured with the control table's constants; None if not built (or
+    switched off, unless ``force``)."""
+    mod: Any = native.load("sitl.servo._firmware", force=force)
+    if mod is None:
         return None
-    mod: Any = _firmware
     mod.configure(center_tick=float(ct.POSITION_CENTER_TICK), rad_per_tick=ct.POSITION_RAD_PER_TICK,
                   watchdog_s_per_tick=ct.BUS_WATCHDOG_S_PER_TICK, hw_overheating=ct.HW_OVERHEATING,
                   mode_position=ct.MODE_POSITION, mode_extended_position=ct.MODE_EXTENDED_POSITION,
@@ -49,12 +48,6 @@ def load_native() -> StepServos | None:
     return step
 
 
-def _choose(env: Sequence[str] = ("UAMCTL_SITL_NATIVE",)) -> StepServos | None:
-    if any(os.environ.get(name, "1") == "0" for name in env):
-        return None
-    return load_native()
-
-
-_native = _choose()
+_native = load_native()
 NATIVE: bool = _native is not None
 step_servos: StepServos = _native if _native is not None else step_servos_python

@@ -27,7 +27,7 @@ from uamctl.dynamixel import control_table as ct
 from uamctl.model.vehicle import load_vehicle
 
 VEH = load_vehicle()
-NATIVE = firmware_bank.load_native()
+NATIVE = firmware_bank.load_native(force=True)
 
 
 @pytest.fixture(params=["python", "native"])
