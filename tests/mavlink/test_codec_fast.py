@@ -63,3 +63,65 @@ def test_codec_round_trip_counts_sequence_and_decodes() -> None:
     assert [m.get_seq() for m in msgs] == [0, 1, 2]
     assert [m.time_boot_ms for m in msgs] == [0, 1, 2] and msgs[0].yawspeed == pytest.approx(0.3)
     assert b.stats.messages_in == 3 and b.stats.bad_frames == 0
+
+
+def _wire_values(cls, payload: bytes) -> tuple:
+    return cls.unpacker.unpack(payload)
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.msgname)
+def test_encode_packed_equals_pymavlink(cls) -> None:
+    """``MavCodec.encode_packed`` (no message object) gives pymavlink's bytes for every message of
+    the dialect: random wire values (from random payloads, so every value is representable), a
+    payload whose tail is zero (MAVLink 2's truncation), all zeros; the sequence numbers advance
+    alike."""
+    from uamctl.mavlink.codec import Packer
+
+    rng = random.Random(1000 + cls.id)
+    size = cls.unpacker.size
+    tail = bytearray(rng.getrandbits(8) for _ in range(size))
+    tail[size // 2:] = bytes(size - size // 2)
+    payloads = [bytes(rng.getrandbits(8) for _ in range(size)), bytes(tail), bytes(size)]
+    dec = mavlink.MAVLink(None)
+    ours, theirs = MavCodec(7, 191), MavCodec(7, 191)
+    packer = Packer(cls)
+    for k, payload in enumerate(payloads):
+        try:
+            msg = dec.decode(bytearray(_frame(cls, payload.rstrip(b"\x00") or b"\x00", k, 1, 1)))
+        except mavlink.MAVError:
+            continue   # a payload pymavlink cannot decode (e.g. a string that is not UTF-8)
+        want = theirs.encode(msg)
+        got = ours.encode_packed(packer, _wire_values(cls, payload))
+        assert got == want, f"{cls.msgname} payload {k}"
+    assert ours.stats.messages_out == theirs.stats.messages_out
+
+
+@pytest.mark.parametrize("cls", [mavlink.MAVLink_set_attitude_target_message,
+                                 mavlink.MAVLink_set_position_target_local_ned_message], ids=lambda c: c.msgname)
+def test_encode_packed_signed_equals_pymavlink(cls) -> None:
+    """On a signed link ``encode_packed`` takes pymavlink's path: the same signed frame."""
+    from uamctl.mavlink.codec import Packer, SigningConfig
+
+    key = bytes(range(32))
+    rng = random.Random(cls.id)
+    values = _wire_values(cls, bytes(rng.getrandbits(8) for _ in range(cls.unpacker.size)))
+    dec = mavlink.MAVLink(None)
+    msg = dec.decode(bytearray(_frame(cls, cls.unpacker.pack(*values), 0, 1, 1)))
+    a, b = MavCodec(1, 191, SigningConfig(key)), MavCodec(1, 191, SigningConfig(key))
+    got = a.encode_packed(Packer(cls), values, now_unix_s=1.7e9)
+    want = b.encode(msg, now_unix_s=1.7e9)
+    assert got == want and got[2] & 0x01   # signed (incompat flag), byte for byte
+
+
+def test_encode_packed_without_fastcrc(monkeypatch) -> None:
+    """Without fastcrc (a plain install, a Raspberry Pi without the wheel) the CRC comes from
+    pymavlink's pure-Python x25crc: the same bytes."""
+    import uamctl.mavlink.codec as codec
+
+    cls = mavlink.MAVLink_set_attitude_target_message
+    values = (123456, 0.5, 0.5, -0.5, 0.5, 0.1, -0.2, 0.3, 0.6, 1, 1, 128)
+    want = MavCodec(1, 191).encode_packed(codec.Packer(cls), values)
+    monkeypatch.setattr(codec, "_mcrf4xx", None)
+    assert MavCodec(1, 191).encode_packed(codec.Packer(cls), values) == want
+    monkeypatch.setattr(codec, "_x25crc", mavlink._x25crc_slow)
+    assert MavCodec(1, 191).encode_packed(codec.Packer(cls), values) == want

@@ -72,7 +72,7 @@ from uamctl.link.telemetry import (
 )
 from uamctl.link.timesync import TimesyncEstimator
 from uamctl.mavlink import px4_modes
-from uamctl.mavlink.codec import MavCodec, SigningConfig
+from uamctl.mavlink.codec import MavCodec, Packer, SigningConfig
 
 MAV_CMD_DO_SET_MODE = 176
 MAV_CMD_COMPONENT_ARM_DISARM = 400
@@ -166,6 +166,9 @@ class MavlinkClient:
             signing = replace(signing, allow_unsigned=frozenset())
         self.codec = MavCodec(config.system_id, config.component_id, signing)
         self._msg = self.codec._mav  # generated message constructors (encode goes through codec)
+        # the setpoints' frames, packed without message objects (MavCodec.encode_packed)
+        self._attitude_target = Packer(mavlink.MAVLink_set_attitude_target_message)
+        self._position_target = Packer(mavlink.MAVLink_set_position_target_local_ned_message)
         self._boot_s = now_s
         # offset from our monotonic clock to unix time, for signing timestamps only
         self._unix_offset_s = (unix_time_s - now_s) if unix_time_s is not None else None
@@ -400,11 +403,10 @@ class MavlinkClient:
         _finite((r0, r1, r2, thrust_norm), "SET_ATTITUDE_TARGET")
         if not 0.0 <= thrust_norm <= 1.0:
             raise ValueError(f"SET_ATTITUDE_TARGET: thrust {thrust_norm} outside 0..1")
-        msg = self._msg.set_attitude_target_encode(
-            self.time_boot_ms(now_s), self.config.target_system, self.config.target_component,
-            ATTITUDE_TARGET_RATES_ONLY, [1.0, 0.0, 0.0, 0.0], r0, r1, r2, float(thrust_norm))
-        # every float above passed _finite or is a literal: encode_checked's field walk would repeat it
-        return self.codec.encode(msg, now_unix_s=self._unix(now_s))
+        # every float here passed _finite or is a literal: encode_checked's field walk would repeat it
+        return self.codec.encode_packed(self._attitude_target, (
+            self.time_boot_ms(now_s), 1.0, 0.0, 0.0, 0.0, r0, r1, r2, float(thrust_norm),
+            self.config.target_system, self.config.target_component, ATTITUDE_TARGET_RATES_ONLY), self._unix(now_s))
 
     def attitude_target_frame(self, now_s: float, q_wxyz: Sequence[float], thrust_norm: float,
                               yaw_rate_ff_rad_s: float = 0.0) -> bytes:
@@ -416,11 +418,11 @@ class MavlinkClient:
             raise ValueError(f"SET_ATTITUDE_TARGET: thrust {thrust_norm} outside 0..1")
         if abs(math.fsum(v * v for v in q) - 1.0) > 1e-3:
             raise ValueError(f"SET_ATTITUDE_TARGET: quaternion {q} not unit")
-        msg = self._msg.set_attitude_target_encode(
-            self.time_boot_ms(now_s), self.config.target_system, self.config.target_component,
-            ATTITUDE_TARGET_ATTITUDE_YAW_FF, list(q), 0.0, 0.0, float(yaw_rate_ff_rad_s), float(thrust_norm))
-        # every float above passed _finite or is a literal: encode_checked's field walk would repeat it
-        return self.codec.encode(msg, now_unix_s=self._unix(now_s))
+        # every float here passed _finite or is a literal: encode_checked's field walk would repeat it
+        return self.codec.encode_packed(self._attitude_target, (
+            self.time_boot_ms(now_s), *q, 0.0, 0.0, float(yaw_rate_ff_rad_s), float(thrust_norm),
+            self.config.target_system, self.config.target_component, ATTITUDE_TARGET_ATTITUDE_YAW_FF),
+            self._unix(now_s))
 
     def position_target_frame(self, now_s: float, position_ned_m: Sequence[float], yaw_rad: float,
                               velocity_ned_m_s: Sequence[float] | None = None) -> bytes:
@@ -433,11 +435,10 @@ class MavlinkClient:
             vx, vy, vz = (float(v) for v in velocity_ned_m_s)
             mask = POSITION_TARGET_POS_VEL_YAW
         _finite((x, y, z, vx, vy, vz, yaw_rad), "SET_POSITION_TARGET_LOCAL_NED")
-        msg = self._msg.set_position_target_local_ned_encode(
-            self.time_boot_ms(now_s), self.config.target_system, self.config.target_component,
-            mavlink.MAV_FRAME_LOCAL_NED, mask, x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, float(yaw_rad), 0.0)
-        # every float above passed _finite or is a literal: encode_checked's field walk would repeat it
-        return self.codec.encode(msg, now_unix_s=self._unix(now_s))
+        # every float here passed _finite or is a literal: encode_checked's field walk would repeat it
+        return self.codec.encode_packed(self._position_target, (
+            self.time_boot_ms(now_s), x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, float(yaw_rad), 0.0, mask,
+            self.config.target_system, self.config.target_component, mavlink.MAV_FRAME_LOCAL_NED), self._unix(now_s))
 
     def send_statustext(self, now_s: float, text: str, severity: int = mavlink.MAV_SEVERITY_NOTICE) -> None:
         """A STATUSTEXT from the companion (PX4 forwards it to its other links with MAV_x_FORWARD;

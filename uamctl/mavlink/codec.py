@@ -136,6 +136,44 @@ class _Layout:
 
 _LAYOUTS: dict[Any, _Layout] = {}
 _HEADER_V2 = struct.Struct("<cBBBBBBHB")
+_PACK_HEADER_V2 = struct.Struct("<BBBBBBBHB")
+_mcrf4xx: Callable[[bytes, int], int] | None = getattr(mavlink, "mcrf4xx", None)   # fastcrc's, when installed
+
+
+class Packer:
+    """One message's MAVLink 2 frame built without a pymavlink message object: the payload packed
+    with the message's own wire struct (``cls.unpacker``'s format: fields in wire order, arrays
+    flattened) into a preallocated buffer, trailing zero bytes cut as pymavlink's ``_pack`` cuts
+    them, the header, and the CRC over header and payload with the message's ``crc_extra``.
+    Unsigned frames only (:meth:`MavCodec.encode_packed` takes pymavlink's path when signing);
+    ``tests/mavlink/test_codec_fast.py`` checks the bytes against pymavlink's encoder."""
+
+    __slots__ = ("cls", "msg_id", "crc_extra", "payload", "size", "buf")
+
+    def __init__(self, cls: Any) -> None:
+        self.cls = cls
+        self.msg_id: int = cls.id
+        self.crc_extra = bytes((cls.crc_extra,))
+        self.payload = struct.Struct(cls.unpacker.format)
+        self.size = self.payload.size
+        self.buf = bytearray(HEADER_LEN_V2 + self.size)
+
+    def frame(self, seq: int, system_id: int, component_id: int, values: tuple[Any, ...]) -> bytes:
+        buf = self.buf
+        self.payload.pack_into(buf, HEADER_LEN_V2, *values)
+        plen = self.size
+        while plen > 1 and buf[HEADER_LEN_V2 + plen - 1] == 0:
+            plen -= 1
+        _PACK_HEADER_V2.pack_into(buf, 0, STX_V2, plen, 0, 0, seq, system_id, component_id,
+                                  self.msg_id & 0xFFFF, self.msg_id >> 16)
+        body = bytes(buf[:HEADER_LEN_V2 + plen])
+        if _mcrf4xx is not None:
+            crc = _mcrf4xx(body[1:] + self.crc_extra, 0xFFFF)
+        else:
+            x = _x25crc(body[1:])
+            x.accumulate(self.crc_extra)
+            crc = x.crc
+        return body + struct.pack("<H", crc)
 _HEADER_V1 = struct.Struct("<cBBBBB")
 
 
@@ -373,6 +411,18 @@ class MavCodec:
         self.stats.messages_out += 1
         return bytes(buf)
 
+    def encode_packed(self, packer: Packer, values: tuple[Any, ...], now_unix_s: float | None = None) -> bytes:
+        """Like :meth:`encode` of ``packer.cls(...)`` with ``values`` (the fields in wire order,
+        arrays flattened: ``packer.cls.unpacker``'s format), the same bytes without building the
+        message: for the setpoints sent every cycle. A signed link takes :meth:`encode`'s path
+        (the values mapped back to the constructor's fields)."""
+        if self._mav.signing.sign_outgoing:
+            return self.encode(_message_from_wire(packer.cls, values), now_unix_s)
+        frame = packer.frame(self._mav.seq, self._mav.srcSystem, self._mav.srcComponent, values)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        self.stats.messages_out += 1
+        return frame
+
     def encode_checked(self, msg: MAVLinkMessage, nan_ok: tuple[str, ...] = (), now_unix_s: float | None = None) -> bytes:
         """Like :meth:`encode`, but refuse non-finite numbers outside the ``nan_ok`` fields."""
         for name in msg.get_fieldnames():
@@ -383,6 +433,16 @@ class MavCodec:
                     if not (math.isnan(v) and name in nan_ok):
                         raise ValueError(f"{msg.get_type()}.{name} is not finite ({v}); refusing to send")
         return self.encode(msg, now_unix_s)
+
+
+def _message_from_wire(cls: Any, values: tuple[Any, ...]) -> MAVLinkMessage:
+    """The message ``cls`` whose wire-order fields (arrays flattened) are ``values``."""
+    fields: dict[str, Any] = {}
+    i = 0
+    for name, n in zip(cls.ordered_fieldnames, cls.lengths, strict=True):
+        fields[name] = list(values[i:i + n]) if n > 1 else values[i]
+        i += n
+    return cls(*(fields[name] for name in cls.fieldnames))
 
 
 def message_class(name: str) -> Callable[..., MAVLinkMessage]:
