@@ -42,7 +42,7 @@ from filterpy.kalman import KalmanFilter
 
 from uamctl.config.schema import param
 from uamctl.constants import G0_M_S2
-from uamctl.control.rotation import quat_from_axis_angle, quat_multiply, quat_to_matrix
+from uamctl.control.rotation import norm, quat_from_axis_angle, quat_multiply, quat_to_matrix
 from uamctl.estimation.plausibility import GateCounters, PlausibilityConfig, PlausibilityGate
 from uamctl.link.telemetry import AttitudeSample, ImuSample, PositionSample
 
@@ -88,13 +88,15 @@ class FusedState:
 
 def quat_integrate(q: Vec, omega_frd_rad_s: Vec, dt_s: float) -> Vec:
     """q ⊗ exp(ω·dt/2): rotate by a constant body rate for dt."""
-    rate = float(np.linalg.norm(omega_frd_rad_s))
+    w = np.asarray(omega_frd_rad_s, dtype=float).tolist()
+    rate = norm(w)
     angle = rate * dt_s
     if angle < 1e-12:
         return q
-    ax, ay, az = omega_frd_rad_s / rate
-    out = np.array(quat_multiply((q[0], q[1], q[2], q[3]), quat_from_axis_angle((ax, ay, az), angle)))
-    return out / np.linalg.norm(out)
+    w0, w1, w2 = w
+    out = quat_multiply(tuple(np.asarray(q, dtype=float).tolist()), quat_from_axis_angle((w0 / rate, w1 / rate, w2 / rate), angle))  # type: ignore[arg-type]
+    n = norm(out)
+    return np.array((out[0] / n, out[1] / n, out[2] / n, out[3] / n))
 
 
 _G_NED = np.array([0.0, 0.0, G0_M_S2])
@@ -218,9 +220,12 @@ class StateFusion:
             dt = min(max(now_s - self._filter_time_s, 0.0), c.max_prediction_s)
             a = self._accel_at(now_s, for_prediction=False) if imu_valid else np.zeros(3)
             ap = a if c.use_imu else np.zeros(3)
-            x = self._kf.x.reshape(6)
-            p = x[0:3] + x[3:6] * dt + 0.5 * ap * dt * dt
-            v = x[3:6] + ap * dt
+            # per element on plain floats, each the same float expression as the array one
+            x0, x1, x2, x3, x4, x5 = self._kf.x.reshape(6).tolist()
+            a0, a1, a2 = ap.tolist()
+            p = np.array((x0 + x3 * dt + 0.5 * a0 * dt * dt, x1 + x4 * dt + 0.5 * a1 * dt * dt,
+                          x2 + x5 * dt + 0.5 * a2 * dt * dt))
+            v = np.array((x3 + a0 * dt, x4 + a1 * dt, x5 + a2 * dt))
         if self._last_attitude is not None:
             att = self._last_attitude
             use_gyro = c.rate_source == "imu" and imu_valid and self._last_imu is not None

@@ -58,6 +58,7 @@ import numpy as np
 
 from uamctl.config.schema import param
 from uamctl.control.rotation import (
+    norm,
     quat_conjugate,
     quat_from_axis_angle,
     quat_multiply,
@@ -136,6 +137,11 @@ def _finite(*arrays: np.ndarray) -> bool:
     return True
 
 
+def _norm(a: np.ndarray) -> float:
+    """``np.linalg.norm(a)``, bit for bit, on plain floats (``uamctl.control.rotation.norm``)."""
+    return norm(a.tolist() if isinstance(a, np.ndarray) else a)
+
+
 def _vec3(a: np.ndarray) -> Vec3:
     return (float(a[0]), float(a[1]), float(a[2]))
 
@@ -199,10 +205,10 @@ class PlausibilityGate:
         if not _finite(s.accel_frd_m_s2, s.gyro_frd_rad_s) or not math.isfinite(s.sample_time_s):
             self._reject("nonfinite")
             return None
-        if float(np.linalg.norm(s.gyro_frd_rad_s)) > c.max_rate_rad_s:
+        if _norm(s.gyro_frd_rad_s) > c.max_rate_rad_s:
             self._reject("rate_bound")
             return None
-        if float(np.linalg.norm(s.accel_frd_m_s2)) > c.max_specific_force_m_s2:
+        if _norm(s.accel_frd_m_s2) > c.max_specific_force_m_s2:
             self._reject("imu_bound")
             return None
         # HIGHRES_IMU stamps mapped through TIMESYNC step back by a few ms when the offset
@@ -252,7 +258,7 @@ class PlausibilityGate:
         if float(np.max(np.abs(p))) > c.max_abs_position_m:
             self._reject("position_bound")
             return None
-        if float(np.linalg.norm(v)) > c.max_speed_m_s:
+        if _norm(v) > c.max_speed_m_s:
             self._reject("velocity_bound")
             return None
         if not self._stamp_ok(s.sample_time_s, s.received_s):
@@ -264,7 +270,7 @@ class PlausibilityGate:
                 return None
             # dt < 0: a rejected sample stamped later than this one carried the track past it
             dt = s.sample_time_s - tr.time_s
-            if float(np.linalg.norm(v - tr.velocity_ned_m_s)) > c.velocity_tolerance_m_s + c.max_accel_m_s2 * abs(dt):
+            if _norm(v - tr.velocity_ned_m_s) > c.velocity_tolerance_m_s + c.max_accel_m_s2 * abs(dt):
                 if dt > 0.0:  # the velocity itself is implausible: carry the track on with its own
                     tr.position_ned_m = tr.position_ned_m + tr.velocity_ned_m_s * dt
                     tr.time_s = s.sample_time_s
@@ -272,7 +278,7 @@ class PlausibilityGate:
                 return None
             predicted = tr.position_ned_m + 0.5 * (tr.velocity_ned_m_s + v) * dt
             tolerance = c.position_tolerance_m + c.velocity_drift_m_s * (s.sample_time_s - tr.accepted_s)
-            if float(np.linalg.norm(p - predicted)) > tolerance:
+            if _norm(p - predicted) > tolerance:
                 if dt > 0.0:
                     tr.position_ned_m, tr.velocity_ned_m_s, tr.time_s = predicted, np.array(v, dtype=float), s.sample_time_s
                 self._reject("position_jump")
@@ -291,7 +297,7 @@ class PlausibilityGate:
         if math.sqrt(rate[0] ** 2 + rate[1] ** 2 + rate[2] ** 2) > c.max_rate_rad_s:
             self._reject("rate_bound")
             return None
-        norm_error = abs(float(np.linalg.norm(s.q_wxyz)) - 1.0)
+        norm_error = abs(_norm(s.q_wxyz) - 1.0)
         if norm_error > c.quat_norm_reject:
             self._reject("quaternion_norm")
             return None

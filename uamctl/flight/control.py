@@ -18,11 +18,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamctl.control.rotation import euler_from_quat
+from uamctl.control.thrust import acceleration_to_thrust, attitude_reference_from_setpoint
 from uamctl.control.torque_feedforward import TorqueHighPass
 from uamctl.control.torque_feedforward import (
     px4_rate_integral_time_s as px4_rate_integral_time_s_of,
 )
-from uamctl.control.types import ZERO3, LawStatus, PositionReference, Vec3
+from uamctl.control.types import (
+    ZERO3,
+    AttitudeState,
+    LawStatus,
+    PositionReference,
+    TranslationalState,
+    Vec3,
+)
 from uamctl.estimation.fusion import FusedState
 from uamctl.flight.safety import SafetyConfig
 from uamctl.flight.types import (
@@ -251,9 +259,6 @@ class LawController:
         return arm_gravity_torque_frd_nm(self.arm_com[0], self.arm_com[1], q_wxyz)
 
     def update(self, state: FusedState, ref: PositionReference, dt_s: float) -> RateSetpoint:
-        from uamctl.control.thrust import acceleration_to_thrust, attitude_reference_from_setpoint
-        from uamctl.control.types import AttitudeState, TranslationalState
-
         # plain floats once: the laws are scalar code, numpy scalars would slow every operation
         p = tuple(state.position_ned_m.tolist())
         v = tuple(state.velocity_ned_m_s.tolist())
