@@ -66,7 +66,7 @@ COMMAND = topic(
     ("float", "q_wxyz", 4),
     ("float", "body_rate_frd_rad_s", 3),
     ("float", "thrust_norm"),
-    ("uint8_t", "type_mask"),
+    ("uint16_t", "type_mask"),
     ("uint8_t", "kind"),
     ("uint16_t", "message_id"),
     ("float", "position_ned_m", 3),
