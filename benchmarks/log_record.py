@@ -33,6 +33,32 @@ from dataclasses import replace
 import numpy as np
 from _common import emit
 
+from uamctl.flight.types import FrameDirection
+from uamctl.logs.tlog_tap import TlogTap
+
+
+def _timed(name: str):  # type: ignore[no-untyped-def]
+    def call(self, *args):  # type: ignore[no-untyped-def]
+        c0, u0 = time.perf_counter(), time.thread_time()
+        getattr(self.rec, name)(*args)
+        self.wall_s += time.perf_counter() - c0
+        self.cpu_s += time.thread_time() - u0
+    return call
+
+
+class _TimedRecorder:
+    """The FlightRecorder behind a stopwatch: the thread-CPU and wall time the control thread
+    spends inside the recorder's calls (what recording costs it directly, without the cycle
+    record and the laws' status the core builds only when something records)."""
+
+    def __init__(self, rec) -> None:  # type: ignore[no-untyped-def]
+        self.rec = rec
+        self.cpu_s = 0.0
+        self.wall_s = 0.0
+
+    cycle, event, frame = _timed("cycle"), _timed("event"), _timed("frame")
+    telemetry, vehicle, link, loop, arm = _timed("telemetry"), _timed("vehicle"), _timed("link"), _timed("loop"), _timed("arm")
+
 
 class _TimedCore:
     def __init__(self, core, recorder=None) -> None:  # type: ignore[no-untyped-def]
@@ -41,15 +67,22 @@ class _TimedCore:
         self.cycle_s = 0.0
         self.cpu_s = 0.0
         self.k = 0
-        self._arm = None
+        self._now_s = 0.0
+        self.tap = (TlogTap(lambda d, frame, now: recorder.frame(FrameDirection(d), now, frame))
+                    if recorder is not None else None)
 
     def receive_data(self, data: bytes, now_s: float) -> None:
+        self._now_s = now_s
         c0, u0 = time.perf_counter(), time.thread_time()
         self.core.receive_data(data, now_s)
+        if self.tap is not None:   # the .tlog tap, as the runner's transport feeds it: the accepted frames
+            for t, frame in self.core.accepted_frames():
+                self.tap("rx", frame, t)
         self.cycle_s += time.perf_counter() - c0
         self.cpu_s += time.thread_time() - u0
 
     def tick(self, now_s: float) -> None:
+        self._now_s = now_s
         c0, u0 = time.perf_counter(), time.thread_time()
         self.core.tick(now_s)
         rec = self.recorder
@@ -72,6 +105,9 @@ class _TimedCore:
     def data_to_send(self) -> list[bytes]:
         c0, u0 = time.perf_counter(), time.thread_time()
         out = self.core.data_to_send()
+        if self.tap is not None:
+            for frame in out:
+                self.tap("tx", frame, self._now_s)
         self.cycle_s += time.perf_counter() - c0
         self.cpu_s += time.thread_time() - u0
         return out
@@ -80,10 +116,13 @@ class _TimedCore:
         return self.core.next_deadline()
 
     def handle_timer(self, now_s: float) -> None:
+        self._now_s = now_s
         self.core.handle_timer(now_s)
 
 
 def fly(record: bool, seconds: float, out_dir: str, seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
+    """One lockstep hover: per mission cycle, wall and thread-CPU µs; ``info`` has the recorder's
+    own per-cycle times (``rec_wall``/``rec_cpu``, µs) and counts when recording."""
     from sitl.lockstep import Lockstep
     from uamctl.app_config import FlightConfig
     from uamctl.flight.control import LawController
@@ -95,29 +134,41 @@ def fly(record: bool, seconds: float, out_dir: str, seed: int) -> tuple[np.ndarr
 
     cfg = FlightConfig()
     cfg = replace(cfg, control=replace(cfg.control, mode="laws"))
-    rec = None
+    rec = timed_rec = None
     path = os.path.join(out_dir, f"bench_{seed}.ulg")
     if record:
         rec = FlightRecorder(path, os.path.join(out_dir, f"bench_{seed}.tlog"), 0.0, config=cfg).start()
-    core = FlightCore(cfg, hover(2.0, seconds), LawController("gftsmc", "iohtc", load_vehicle()), 0.0, sink=rec,
-                      unix_time_s=0.0)
-    timed = _TimedCore(core, rec)
+        timed_rec = _TimedRecorder(rec)
+    core = FlightCore(cfg, hover(2.0, seconds), LawController("gftsmc", "iohtc", load_vehicle()), 0.0,
+                      sink=timed_rec, unix_time_s=0.0)
+    timed = _TimedCore(core, timed_rec)
     samples: list[float] = []
     cpu: list[float] = []
+    rec_wall: list[float] = []
+    rec_cpu: list[float] = []
 
     def sample(t: float) -> None:
         if core.manager.state is State.MISSION:
             samples.append(timed.cycle_s)
             cpu.append(timed.cpu_s)
+            if timed_rec is not None:
+                rec_wall.append(timed_rec.wall_s)
+                rec_cpu.append(timed_rec.cpu_s)
         timed.cycle_s = timed.cpu_s = 0.0
+        if timed_rec is not None:
+            timed_rec.wall_s = timed_rec.cpu_s = 0.0
 
     with Lockstep(seed=seed) as ls:
         t_end = ls.run(timed, 60.0 + seconds, done=lambda: core.manager.terminal, hook=sample)
     info: dict = {"flight_s": t_end}
     if rec is not None:
+        writers = [r._thread for r in (rec.ulog, rec.tlog) if r is not None]
+        writer_cpu_s = sum(time.clock_gettime(time.pthread_getcpuclockid(th.ident)) for th in writers)
         st = rec.close(result="benchmark")
-        info.update(written=st.written, dropped=st.dropped, rejected=st.rejected, bytes=os.path.getsize(path),
-                    max_queue=st.max_queue_depth)
+        info.update(rec_wall=np.array(rec_wall) * 1e6, rec_cpu=np.array(rec_cpu) * 1e6,
+                    writer_cpu_per_cycle_us=writer_cpu_s / max(1, timed.k) * 1e6,
+                    summary=rec.summary(), written=st.written, dropped=st.dropped, rejected=st.rejected, bytes=os.path.getsize(path),
+                    max_buffered=st.max_buffered_bytes, buffer=st.buffer_bytes)
     if not samples:
         raise RuntimeError(f"the flight never reached its mission ({core.manager.failure})")
     return np.array(samples) * 1e6, np.array(cpu) * 1e6, info
@@ -147,13 +198,18 @@ def main() -> None:
             emit(case, f"{what}_p99", np.percentile(x, 99), "us")
         emit("recording_on", f"{what}_added_p50", np.percentile(b, 50) - np.percentile(a, 50), "us")
         emit("recording_on", f"{what}_added_p99", np.percentile(b, 99) - np.percentile(a, 99), "us")
+    for what in ("wall", "cpu"):   # the recorder's own calls, timed inside the same cycles
+        x = np.concatenate([i[f"rec_{what}"] for i in infos])
+        emit("recorder_calls", f"{what}_p50", np.percentile(x, 50), "us")
+        emit("recorder_calls", f"{what}_p99", np.percentile(x, 99), "us")
+    emit("writer_thread", "cpu_per_cycle", float(np.mean([i["writer_cpu_per_cycle_us"] for i in infos])), "us")
     emit("recording_on", "cycles", sum(x.size for x in wall[True]), "cycles")
     emit("recording_on", "records_dropped", sum(i["dropped"] for i in infos), "records")
     emit("recording_on", "records_rejected", sum(i["rejected"] for i in infos), "records")
     emit("recording_on", "records_written_per_s", sum(i["written"] for i in infos) / sum(i["flight_s"] for i in infos),
          "records/s")
     emit("recording_on", "ulog_bytes_per_s", sum(i["bytes"] for i in infos) / sum(i["flight_s"] for i in infos), "B/s")
-    emit("recording_on", "max_queue_depth", max(i["max_queue"] for i in infos), "records")
+    emit("recording_on", "max_buffered_bytes", max(i["max_buffered"] for i in infos), "B", buffer_bytes=infos[0]["buffer"])
     emit("machine", "load_average_1min", (load0 + os.getloadavg()[0]) / 2, "")
 
 

@@ -17,7 +17,14 @@ import numpy as np
 
 from uamctl.control.types import LawStatus, PositionReference
 from uamctl.flight.flight_log import FlightRecorder, LinkSnapshot
-from uamctl.flight.types import ArmRecord, CycleRecord, RateSetpoint, SentSetpoint, SetpointKind, VehicleView
+from uamctl.flight.types import (
+    ArmRecord,
+    CycleRecord,
+    RateSetpoint,
+    SentSetpoint,
+    SetpointKind,
+    VehicleView,
+)
 from uamctl.link.telemetry import (
     AttitudeSample,
     BatterySample,

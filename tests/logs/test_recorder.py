@@ -45,18 +45,55 @@ def test_recorded_flight_reads_back_in_both_readers(tmp_path) -> None:
     assert ours.sync_count >= 1 and not ours.file_corruption
 
 
-def test_full_queue_drops_without_blocking_and_reports_a_dropout() -> None:
+def test_full_buffer_drops_without_blocking_and_reports_a_dropout() -> None:
     out = _KeepOpen()
-    # A long flush interval: the writer does not drain until close(), so the queue fills.
-    rec = ULogRecorder(out, _encoder(), RecorderConfig(queue_records=16, flush_interval_s=10.0)).start()
-    accepted = [rec.record("uam_mode", 1_000_000 + 10_000 * i, [14, 2, 0, False, 0, 0, 0]) for i in range(40)]
-    assert accepted == [True] * 16 + [False] * 24
+    # A long flush interval: the writer does not drain until close(), so the buffer fills.
+    rec = ULogRecorder(out, _encoder(), RecorderConfig(buffer_bytes=4096, flush_interval_s=10.0)).start()
+    accepted = [rec.record("uam_mode", 1_000_000 + 10_000 * i, [14, 2, 0, False, 0, 0, 0]) for i in range(400)]
+    fits = 4096 // 23    # a uam_mode D message: 3 header + 2 msg id + 8 timestamp + 10 field bytes
+    assert accepted == [True] * fits + [False] * (400 - fits)
     stats = rec.close()
-    assert (stats.recorded, stats.dropped, stats.written) == (16, 24, 16)
+    assert (stats.recorded, stats.dropped, stats.written) == (fits, 400 - fits, fits)
+    assert stats.max_buffered_bytes == 23 * fits and "dropped" in stats.summary()
     log = read_ulog(out.getvalue())
-    assert len(log.topic("uam_mode")) == 16
-    assert log.dropouts and log.dropouts[0].duration_ms == (39 - 16) * 10
-    assert any("dropped 24 records" in s.text for s in log.logged_strings)
+    assert len(log.topic("uam_mode")) == fits
+    assert log.dropouts and log.dropouts[0].duration_ms == (399 - fits) * 10
+    assert any(f"dropped {400 - fits} records" in s.text for s in log.logged_strings)
+
+
+def test_drops_are_reported_in_place_once_the_writer_catches_up() -> None:
+    out = _KeepOpen()
+    rec = ULogRecorder(out, _encoder(), RecorderConfig(buffer_bytes=4096, flush_interval_s=10.0)).start()
+    t = [1_000_000 + 10_000 * i for i in range(300)]
+    ok = [rec.record("uam_mode", t[i], [i % 20, 1, 0, False, 0, 0, 0]) for i in range(200)]
+    rec._drain_once()       # what the writer thread does when it wakes (it sleeps 10 s here)
+    ok += [rec.record("uam_mode", t[i], [i % 20, 1, 0, False, 0, 0, 0]) for i in range(200, 300)]
+    stats = rec.close()
+    fits = 4096 // 23
+    assert ok == [True] * fits + [False] * (200 - fits) + [True] * 100
+    assert stats.dropped == 200 - fits and stats.written == fits + 100
+    log = read_ulog(out.getvalue())
+    ts = log.topic("uam_mode").timestamp_us
+    assert list(ts) == t[:fits] + t[200:]
+    # the dropout sits between the last record before the gap and the first after it
+    assert [d.duration_ms for d in log.dropouts] == [(199 - fits) * 10]
+    assert not log.file_corruption
+
+
+def test_records_wrap_around_the_ring_intact() -> None:
+    out = _KeepOpen()
+    rec = ULogRecorder(out, _encoder(), RecorderConfig(buffer_bytes=4096, flush_interval_s=10.0)).start()
+    n = 0
+    for _ in range(9):      # fill, drain, fill...: messages straddle the ring's end (33 B each, 4096 B ring)
+        for _ in range(100):
+            assert rec.record("uam_loop_timing", 1 + n, [0.004, 1e-4 * n, 0.0, 0, n])
+            n += 1
+        rec._drain_once()
+    stats = rec.close()
+    assert stats.dropped == 0 and stats.written == n
+    lt = read_ulog(out.getvalue()).topic("uam_loop_timing")
+    assert list(lt.data["cycle"]) == list(range(n))
+    np.testing.assert_allclose(lt.data["compute_s"], np.float32(1e-4 * np.arange(n)))
 
 
 def test_bad_record_is_counted_not_raised() -> None:

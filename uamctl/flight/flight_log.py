@@ -56,9 +56,9 @@ from uamctl.logs import px4_topics as P
 from uamctl.logs import topics as T
 from uamctl.logs.recorder import RecorderConfig, RecorderStats, TlogRecorder, ULogRecorder
 from uamctl.logs.topic_schema import TopicSchema
-from uamctl.logs.ulog_writer import ULogEncoder, encode_data
+from uamctl.logs.ulog_writer import ULogEncoder
 from uamctl.mavlink import px4_modes
-from uamctl.mavlink.framing import FrameSplitter
+from uamctl.mavlink.framing import FrameSplitter, frame_length
 
 _NAN3 = (math.nan, math.nan, math.nan)
 NAV_STATE_UNKNOWN = 255
@@ -187,13 +187,25 @@ def _fit(values: Sequence[Any], n: int, fill: Any) -> tuple[Any, ...]:
 
 
 class _Encoder:
-    """Records → ULog data messages (runs on the recorder's writer thread, in queue order)."""
+    """Records → ULog data messages, packed straight into the recorder's ring by the caller (the
+    control thread: a precompiled struct per topic, fields passed flat, nothing built per record
+    but the call's arguments). The PX4-named topics derived from a record (heading, acceleration,
+    Euler angles, the NED thrust vector) are computed only when PX4's logger interval says the
+    topic is due."""
 
-    def __init__(self, encoder: ULogEncoder, t0_s: float, app_states: list[str]) -> None:
+    def __init__(self, rec: ULogRecorder, t0_s: float, app_states: list[str]) -> None:
         self.t0_s = t0_s
         self.app_states = app_states
-        self._schemas = dict(encoder.topics)
-        self._ids = {name: encoder.msg_id(name) for name in encoder.topics}
+        self._packers = {name: rec.packer(name) for name in rec.encoder.topics}
+        pk = self._packers
+        self._est, self._ref = pk[T.ESTIMATED_STATE.name].put, pk[T.REFERENCE.name].put
+        self._pos_law, self._att_law = pk[T.POSITION_LAW.name].put, pk[T.ATTITUDE_LAW.name].put
+        self._cmd, self._loop = pk[T.COMMAND.name].put, pk[T.LOOP_TIMING.name].put
+        self._traj, self._lps = pk[P.TRAJECTORY_SETPOINT.name].put, pk[P.VEHICLE_LOCAL_POSITION_SETPOINT.name].put
+        self._att_sp, self._rates_sp = pk[P.VEHICLE_ATTITUDE_SETPOINT.name].put, pk[P.VEHICLE_RATES_SETPOINT.name].put
+        self._vlp, self._vatt = pk[P.VEHICLE_LOCAL_POSITION.name].put, pk[P.VEHICLE_ATTITUDE.name].put
+        self._vangvel = pk[P.VEHICLE_ANGULAR_VELOCITY.name].put
+        self._law_schemas = {T.POSITION_LAW.name: T.POSITION_LAW, T.ATTITUDE_LAW.name: T.ATTITUDE_LAW}
         self.q: tuple[float, float, float, float] | None = None      # newest attitude (for heading, accel)
         self.specific_force_frd: tuple[float, float, float] | None = None
         self.discharged_mah = math.nan
@@ -204,113 +216,91 @@ class _Encoder:
         self.nav_state_timestamp_us = 0
         self._last_nav = -1
         self._last_streams: dict[int, tuple[float, int]] = {}
-        self.written: dict[str, int] = dict.fromkeys(encoder.topics, 0)
-        self._next_us: dict[str, int] = {}
+        # PX4's logger intervals: the next time each PX4-named topic is due (µs on the log's clock)
+        self._interval = dict(P.LOGGER_INTERVAL_US)
+        self._next_us: dict[str, int] = dict.fromkeys(self._interval, 0)
+        self.telemetry: dict[type, Callable[[Any], None]] = {
+            PositionSample: self.position, AttitudeSample: self.attitude, ImuSample: self.imu,
+            SystemStatus: self.battery, BatterySample: self.consumed, RcSample: self.rc,
+        }
+
+    @property
+    def written(self) -> dict[str, int]:
+        return {name: p.written for name, p in self._packers.items()}
 
     def us(self, t_s: float) -> int:
         """µs on the log's clock; never 0 (a ULog timestamp 0 means "invalid" to PX4's tools)."""
-        return max(1, int(round((t_s - self.t0_s) * 1e6))) if math.isfinite(t_s) else 1
+        return max(1, round((t_s - self.t0_s) * 1e6)) if math.isfinite(t_s) else 1
 
     def _due(self, name: str, t_us: int) -> bool:
         """A PX4-named topic is written at PX4's logger interval (the data is in uamctl's own
-        topic at every sample); uamctl's topics have none (every sample)."""
-        interval = P.LOGGER_INTERVAL_US.get(name)
-        if interval is None:
-            return True
-        if t_us < self._next_us.get(name, 0):
+        topic at every sample)."""
+        if t_us < self._next_us[name]:
             return False
-        self._next_us[name] = t_us + interval
+        self._next_us[name] = t_us + self._interval[name]
         return True
 
-    def _d(self, name: str, t_us: int, values: Sequence[object]) -> bytes:
-        self.written[name] += 1
-        return encode_data(self._ids[name], self._schemas[name].pack(t_us, values))
-
-    def _do(self, name: str, t_us: int, obj: object) -> bytes:
-        self.written[name] += 1
-        return encode_data(self._ids[name], self._schemas[name].pack_object(t_us, obj))
-
-    def __call__(self, item: object) -> bytes:
-        if isinstance(item, CycleRecord):
-            return self.cycle(item)
-        if type(item) is tuple:   # FlightRecorder.loop: (start, period, compute, jitter, misses, cycle)
-            return self._d(T.LOOP_TIMING.name, self.us(item[0]), item[1:])
-        if isinstance(item, PositionSample):
-            return self.position(item)
-        if isinstance(item, AttitudeSample):
-            return self.attitude(item)
-        if isinstance(item, ImuSample):
-            a = item.accel_frd_m_s2
-            self.specific_force_frd = (float(a[0]), float(a[1]), float(a[2]))
-            return b""
-        if isinstance(item, SystemStatus):
-            return self.battery(item)
-        if isinstance(item, BatterySample):
-            self.discharged_mah = item.consumed_mah
-            return b""
-        if isinstance(item, RcSample):
-            return self.rc(item)
-        if isinstance(item, VehicleView):
-            return self.vehicle(item)
-        if isinstance(item, LinkSnapshot):
-            return self.link(item)
-        if isinstance(item, ArmRecord):
-            return self.arm(item)
-        raise TypeError(f"no ULog encoding for {type(item).__name__}")
-
     # ---- control cycle ------------------------------------------------------------------------
-    def cycle(self, r: CycleRecord) -> bytes:
+    def cycle(self, r: CycleRecord) -> None:
         t = self.us(r.time_s)
-        pos_us = self.us(r.time_s - r.position_age_s) if math.isfinite(r.position_age_s) else t
-        out = [self._d(T.ESTIMATED_STATE.name, t, (
-            r.position_ned_m, r.velocity_ned_m_s, r.acceleration_ned_m_s2, r.q_wxyz, r.angular_velocity_frd_rad_s,
-            pos_us, r.position_age_s, r.attitude_age_s, r.position_valid, r.attitude_valid))]
+        age = r.position_age_s
+        pos_us = self.us(r.time_s - age) if math.isfinite(age) else t
+        self._est(t, *r.position_ned_m, *r.velocity_ned_m_s, *r.acceleration_ned_m_s2, *r.q_wxyz,
+                  *r.angular_velocity_frd_rad_s, pos_us, age, r.attitude_age_s, r.position_valid, r.attitude_valid)
         ref = r.reference
         if ref is not None:
             p, v, a = ref.position_ned_m, ref.velocity_ned_m_s, ref.acceleration_ned_m_s2
-            out.append(self._d(T.REFERENCE.name, t, (p, v, a, ref.yaw_rad, ref.yaw_rate_rad_s)))
+            yaw, yaw_rate = ref.yaw_rad, ref.yaw_rate_rad_s
+            self._ref(t, *p, *v, *a, yaw, yaw_rate)
             if self._due(P.TRAJECTORY_SETPOINT.name, t):
-                out.append(self._d(P.TRAJECTORY_SETPOINT.name, t, (p, v, a, _NAN3, ref.yaw_rad, ref.yaw_rate_rad_s)))
+                self._traj(t, *p, *v, *a, math.nan, math.nan, math.nan, yaw, yaw_rate)
             if self._due(P.VEHICLE_LOCAL_POSITION_SETPOINT.name, t):
                 thrust = _NAN3
                 s = r.sent
                 if s is not None and s.kind is not SetpointKind.POSITION and _finite(s.q_wxyz):
                     thrust = _quat_rotate(s.q_wxyz, (0.0, 0.0, -s.thrust_norm))
-                out.append(self._d(P.VEHICLE_LOCAL_POSITION_SETPOINT.name, t, (
-                    p[0], p[1], p[2], v[0], v[1], v[2], a, thrust, ref.yaw_rad, ref.yaw_rate_rad_s)))
-        if r.laws is not None:
-            if r.laws[0] is not None:
-                out.append(self._do(T.POSITION_LAW.name, t, r.laws[0]))
-            if r.laws[1] is not None:
-                out.append(self._do(T.ATTITUDE_LAW.name, t, r.laws[1]))
+                self._lps(t, p[0], p[1], p[2], v[0], v[1], v[2], *a, *thrust, yaw, yaw_rate)
+        laws = r.laws
+        if laws is not None:
+            if laws[0] is not None:
+                self._law(self._pos_law, T.POSITION_LAW.name, t, laws[0])
+            if laws[1] is not None:
+                self._law(self._att_law, T.ATTITUDE_LAW.name, t, laws[1])
         s = r.sent
         if s is not None:
-            out.append(self.command(t, s))
-        return b"".join(out)
+            self.command(t, s)
 
-    def command(self, t: int, s: SentSetpoint) -> bytes:
-        kind = {SetpointKind.RATES: 0, SetpointKind.POSITION: 1, SetpointKind.ATTITUDE: 2}[s.kind]
-        out = [self._d(T.COMMAND.name, t, (
-            s.q_wxyz, s.body_rate_frd_rad_s, s.thrust_norm, s.type_mask, kind, s.message_id, s.position_ned_m,
-            s.velocity_ned_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.saturated, s.replaced_nonfinite))]
-        if s.kind is SetpointKind.POSITION:
-            return out[0]
-        thrust_body = (0.0, 0.0, -s.thrust_norm)
+    def _law(self, put: Callable[..., bool], name: str, t: int, s: Any) -> None:
+        if type(s) is LawStatus:   # the laws' common status: its fields in the schema's order
+            put(t, *s.error, *s.error_rate, *s.sliding_variable, *s.integral, *s.adaptive_gain, *s.output,
+                *s.saturated, *s.terminal_bounded, s.saturated_steps, s.updates)
+        else:                      # any other object with those attributes
+            put(*self._law_schemas[name].flatten_object(t, s))
+
+    def command(self, t: int, s: SentSetpoint) -> None:
+        kind = s.kind
+        thrust = s.thrust_norm
+        self._cmd(t, *s.q_wxyz, *s.body_rate_frd_rad_s, thrust, s.type_mask, _KIND_CODE[kind], s.message_id,
+                  *s.position_ned_m, *s.velocity_ned_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.saturated,
+                  s.replaced_nonfinite)
+        if kind is SetpointKind.POSITION:
+            return
         if _finite(s.q_wxyz) and self._due(P.VEHICLE_ATTITUDE_SETPOINT.name, t):
             roll, pitch, yaw = _euler(s.q_wxyz)
             yaw_ff = s.yaw_rate_rad_s if math.isfinite(s.yaw_rate_rad_s) else 0.0
-            out.append(self._d(P.VEHICLE_ATTITUDE_SETPOINT.name, t, (
-                roll, pitch, yaw, yaw_ff, s.q_wxyz, thrust_body, False)))
-        if s.kind is SetpointKind.RATES and self._due(P.VEHICLE_RATES_SETPOINT.name, t):
+            self._att_sp(t, roll, pitch, yaw, yaw_ff, *s.q_wxyz, 0.0, 0.0, -thrust, False)
+        if kind is SetpointKind.RATES and self._due(P.VEHICLE_RATES_SETPOINT.name, t):
             w = s.body_rate_frd_rad_s
-            out.append(self._d(P.VEHICLE_RATES_SETPOINT.name, t, (w[0], w[1], w[2], thrust_body, False)))
-        return b"".join(out)
+            self._rates_sp(t, w[0], w[1], w[2], 0.0, 0.0, -thrust, False)
+
+    def loop(self, now_s: float, dt_s: float, compute_s: float, jitter_s: float, overruns: int, cycle: int) -> None:
+        self._loop(self.us(now_s), dt_s, compute_s, jitter_s, overruns, cycle)
 
     # ---- PX4's telemetry as it arrived ---------------------------------------------------------
-    def position(self, s: PositionSample) -> bytes:
+    def position(self, s: PositionSample) -> None:
         t = self.us(s.received_s)
         if not self._due(P.VEHICLE_LOCAL_POSITION.name, t):
-            return b""
+            return
         p, v = s.position_ned_m, s.velocity_ned_m_s
         ax = ay = az = math.nan
         if self.q is not None and self.specific_force_frd is not None:
@@ -318,31 +308,40 @@ class _Encoder:
             az += G0_M_S2
         heading = _euler(self.q)[2] if self.q is not None else math.nan
         ok = _finite(p) and _finite(v)
-        return self._d(P.VEHICLE_LOCAL_POSITION.name, t, (
-            self.us(s.sample_time_s), float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]), float(v[2]),
-            ax, ay, az, heading, ok, ok, ok, ok))
+        self._vlp(t, self.us(s.sample_time_s), float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]),
+                  float(v[2]), ax, ay, az, heading, ok, ok, ok, ok)
 
-    def attitude(self, s: AttitudeSample) -> bytes:
+    def attitude(self, s: AttitudeSample) -> None:
         q = s.q_wxyz
         self.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
-        w = s.angular_velocity_frd_rad_s
-        t, ts = self.us(s.received_s), self.us(s.sample_time_s)
-        out = b""
-        if self._due(P.VEHICLE_ATTITUDE.name, t):
-            out += self._d(P.VEHICLE_ATTITUDE.name, t, (ts, self.q))
-        if self._due(P.VEHICLE_ANGULAR_VELOCITY.name, t):
-            out += self._d(P.VEHICLE_ANGULAR_VELOCITY.name, t, (ts, (float(w[0]), float(w[1]), float(w[2]))))
-        return out
+        t = self.us(s.received_s)
+        att_due = self._due(P.VEHICLE_ATTITUDE.name, t)
+        rate_due = self._due(P.VEHICLE_ANGULAR_VELOCITY.name, t)
+        if not (att_due or rate_due):
+            return
+        ts = self.us(s.sample_time_s)
+        if att_due:
+            self._vatt(t, ts, *self.q)
+        if rate_due:
+            w = s.angular_velocity_frd_rad_s
+            self._vangvel(t, ts, float(w[0]), float(w[1]), float(w[2]))
 
-    def battery(self, s: SystemStatus) -> bytes:
+    def imu(self, s: ImuSample) -> None:
+        a = s.accel_frd_m_s2
+        self.specific_force_frd = (float(a[0]), float(a[1]), float(a[2]))
+
+    def consumed(self, s: BatterySample) -> None:
+        self.discharged_mah = s.consumed_mah
+
+    def battery(self, s: SystemStatus) -> None:
         v = s.battery_voltage_v
         t = self.us(s.received_s)
         if not self._due(P.BATTERY_STATUS.name, t):
-            return b""
-        return self._d(P.BATTERY_STATUS.name, t, (
-            v, s.battery_current_a, self.discharged_mah, s.battery_remaining, math.isfinite(v)))
+            return
+        self._packers[P.BATTERY_STATUS.name].put(t, v, s.battery_current_a, self.discharged_mah, s.battery_remaining,
+                                                 math.isfinite(v))
 
-    def rc(self, s: RcSample) -> bytes:
+    def rc(self, s: RcSample) -> None:
         t = self.us(s.received_s)
         ch = s.channels_us
 
@@ -352,10 +351,9 @@ class _Encoder:
             x = (ch[i] - 1500) / 500.0
             return (x + 1.0) / 2.0 if unipolar else max(-1.0, min(1.0, x))
 
-        values = _fit([int(c) for c in ch], 18, 0)
-        return (self._d(P.INPUT_RC.name, t, (s.rssi, values, len(ch)))
-                + self._d(P.MANUAL_CONTROL_SETPOINT.name, t, (norm(0), norm(1), norm(3), norm(2, True) * 2 - 1,
-                                                              norm(4), norm(5), len(ch) >= 4)))
+        self._packers[P.INPUT_RC.name].put(t, s.rssi, *_fit([int(c) for c in ch], 18, 0), len(ch))
+        self._packers[P.MANUAL_CONTROL_SETPOINT.name].put(t, norm(0), norm(1), norm(3), norm(2, True) * 2 - 1,
+                                                          norm(4), norm(5), len(ch) >= 4)
 
     # ---- PX4's state, the app's state ---------------------------------------------------------
     def _app_index(self, state: str) -> int:
@@ -365,7 +363,7 @@ class _Encoder:
             self.app_states.append(state)
         return self.app_states.index(state)
 
-    def vehicle(self, v: VehicleView) -> bytes:
+    def vehicle(self, v: VehicleView) -> None:
         prev = self.view
         self.view = v
         t = self.us(v.time_s)
@@ -382,14 +380,13 @@ class _Encoder:
         arming = (P.ARMING_STATE_ARMED if v.armed else P.ARMING_STATE_DISARMED) if v.connected else 0
         px4_failsafe = v.system_status == MAV_STATE_CRITICAL
         app_failsafe = v.app_state in (State.FAILSAFE_HOLD.value, State.PX4_FAILSAFE.value)
-        out = [self._d(T.MODE.name, t, (nav, arming, self._app_index(v.app_state), px4_failsafe or app_failsafe,
-                                        v.custom_mode & 0xFFFFFFFF, v.system_status & 0xFF, v.landed_state & 0xFF)),
-               self.vehicle_status(t)]
+        self._packers[T.MODE.name].put(t, nav, arming, self._app_index(v.app_state), px4_failsafe or app_failsafe,
+                                       v.custom_mode & 0xFFFFFFFF, v.system_status & 0xFF, v.landed_state & 0xFF)
+        self.vehicle_status(t)
         if prev is None or prev.landed_state != v.landed_state:
-            out.append(self._d(P.VEHICLE_LAND_DETECTED.name, t, (
-                v.landed_state in (MAV_LANDED_STATE_ON_GROUND, MAV_LANDED_STATE_LANDING),
-                v.landed_state == MAV_LANDED_STATE_ON_GROUND)))
-        return b"".join(out)
+            self._packers[P.VEHICLE_LAND_DETECTED.name].put(
+                t, v.landed_state in (MAV_LANDED_STATE_ON_GROUND, MAV_LANDED_STATE_LANDING),
+                v.landed_state == MAV_LANDED_STATE_ON_GROUND)
 
     @staticmethod
     def _nav_state(v: VehicleView) -> int:
@@ -400,18 +397,18 @@ class _Encoder:
         except ValueError:
             return NAV_STATE_UNKNOWN
 
-    def vehicle_status(self, t: int) -> bytes:
+    def vehicle_status(self, t: int) -> None:
         v = self.view
         assert v is not None
         arming = (P.ARMING_STATE_ARMED if v.armed else P.ARMING_STATE_DISARMED) if v.connected else 0
         failsafe = v.system_status == MAV_STATE_CRITICAL
-        return self._d(P.VEHICLE_STATUS.name, t, (
-            self.armed_time_us, self.takeoff_time_us, self.nav_state_timestamp_us, arming, self._nav_state(v),
+        self._packers[P.VEHICLE_STATUS.name].put(
+            t, self.armed_time_us, self.takeoff_time_us, self.nav_state_timestamp_us, arming, self._nav_state(v),
             P.VEHICLE_TYPE_ROTARY_WING, failsafe, False, False, False, False, P.MAV_TYPE_QUADROTOR,
-            v.sysid & 0xFF, v.compid & 0xFF, v.prearm_ok))
+            v.sysid & 0xFF, v.compid & 0xFF, v.prearm_ok)
 
     # ---- link, once a second ---------------------------------------------------------------
-    def link(self, s: LinkSnapshot) -> bytes:
+    def link(self, s: LinkSnapshot) -> None:
         t = self.us(s.time_s)
         ids, rates, expected = [], [], []
         for msg_id, count, asked in s.streams[:T.MAX_STREAMS]:
@@ -422,36 +419,37 @@ class _Encoder:
             rates.append(rate)
             expected.append(asked)
         offset = s.timesync_offset_s + self.t0_s if math.isfinite(s.timesync_offset_s) else math.nan
-        out = self._d(T.LINK_STATS.name, t, (
-            s.messages_in, s.messages_out, s.bad_frames, s.lost_messages, s.bytes_in & 0xFFFFFFFF, s.refused,
+        self._packers[T.LINK_STATS.name].put(
+            t, s.messages_in, s.messages_out, s.bad_frames, s.lost_messages, s.bytes_in & 0xFFFFFFFF, s.refused,
             s.heartbeat_age_s, s.state_age_s, offset, s.timesync_rtt_s, s.timesync_replies, s.setpoints_sent,
-            _fit(ids, T.MAX_STREAMS, 0), _fit(rates, T.MAX_STREAMS, 0.0), _fit(expected, T.MAX_STREAMS, 0.0)))
+            *_fit(ids, T.MAX_STREAMS, 0), *_fit(rates, T.MAX_STREAMS, 0.0), *_fit(expected, T.MAX_STREAMS, 0.0))
         if self.view is not None:   # PX4 logs vehicle_status at least once a second too
-            out += self.vehicle_status(t)
-        return out
+            self.vehicle_status(t)
 
     # ---- the arm ------------------------------------------------------------------------------
-    def arm(self, a: ArmRecord) -> bytes:
+    def arm(self, a: ArmRecord) -> None:
         t = self.us(a.time_s)
         grip = -1 if a.gripper_closed is None else int(a.gripper_closed)
-        out = [self._d(T.ARM_JOINTS.name, t, (
-            _fit(a.joint_pos_rad, 3, math.nan), _fit(a.joint_vel_rad_s, 3, math.nan), _fit(a.goal_rad, 3, math.nan),
-            a.gripper_pos_rad, grip, a.carried_kg, a.com_frd_m if a.com_frd_m is not None else _NAN3, a.fault))]
+        self._packers[T.ARM_JOINTS.name].put(
+            t, *_fit(a.joint_pos_rad, 3, math.nan), *_fit(a.joint_vel_rad_s, 3, math.nan),
+            *_fit(a.goal_rad, 3, math.nan), a.gripper_pos_rad, grip, a.carried_kg,
+            *(a.com_frd_m if a.com_frd_m is not None else _NAN3), a.fault)
         ids = _fit(a.servo_ids, 4, 0)
-        alert = tuple(i in a.alert_ids and i != 0 for i in ids)
-        answered = tuple(i not in a.missing_ids and i != 0 for i in ids)
-        out.append(self._d(T.SERVO_STATUS.name, t, (
-            ids, alert, answered, _fit(a.load_pct, 4, math.nan), _fit(a.temperature_c, 4, math.nan),
-            a.input_voltage_v, a.bus_cycles, a.bus_misses, a.timeouts)))
+        self._packers[T.SERVO_STATUS.name].put(
+            t, *ids, *(i in a.alert_ids and i != 0 for i in ids), *(i not in a.missing_ids and i != 0 for i in ids),
+            *_fit(a.load_pct, 4, math.nan), *_fit(a.temperature_c, 4, math.nan), a.input_voltage_v, a.bus_cycles,
+            a.bus_misses, a.timeouts)
         law = a.law
         if law is not None:
             def v3(name: str) -> tuple[float, ...]:
                 return _fit(law.get(name, ()), 3, 0.0)
-            out.append(self._d(T.ARM_LAW.name, t, (
-                v3("error"), v3("error_rate"), v3("sliding_variable"), v3("integral"), v3("adaptive_gain"),
-                v3("output_nm"), _fit([bool(x) for x in law.get("saturated", ())], 3, False),
-                _fit([int(x) for x in a.pwm_tick], 3, 0), int(law["saturated_steps"][0]), int(law["updates"][0]))))
-        return b"".join(out)
+            self._packers[T.ARM_LAW.name].put(
+                t, *v3("error"), *v3("error_rate"), *v3("sliding_variable"), *v3("integral"), *v3("adaptive_gain"),
+                *v3("output_nm"), *_fit([bool(x) for x in law.get("saturated", ())], 3, False),
+                *_fit([int(x) for x in a.pwm_tick], 3, 0), int(law["saturated_steps"][0]), int(law["updates"][0]))
+
+
+_KIND_CODE = {SetpointKind.RATES: 0, SetpointKind.POSITION: 1, SetpointKind.ATTITUDE: 2}
 
 
 class FlightRecorder:
@@ -482,8 +480,8 @@ class FlightRecorder:
         self.encoder = ULogEncoder(FLIGHT_TOPICS, start_timestamp_us=0, info=meta,
                                    info_multiple={"uamctl_config": config_text(config)} if config is not None else None,
                                    parameters=config_parameters(config) if config is not None else None)
-        self._enc = _Encoder(self.encoder, now_s, self.app_states)
-        self.ulog = ULogRecorder(str(ulog_path), self.encoder, recorder, strict=strict, encode_item=self._enc)
+        self.ulog = ULogRecorder(str(ulog_path), self.encoder, recorder, strict=strict)
+        self._enc = _Encoder(self.ulog, now_s, self.app_states)
         self.tlog = TlogRecorder(str(tlog_path), recorder) if tlog_path is not None else None
         # what the link received, as it arrived (a serial read: any number of bytes) → whole
         # frames, one per .tlog record; what the client sends is whole frames already
@@ -523,14 +521,23 @@ class FlightRecorder:
 
     @property
     def topics_written(self) -> dict[str, int]:
-        """Records written per topic so far (counted by the writer thread)."""
+        """Records packed per topic so far (dropped ones not counted)."""
         return dict(self._enc.written)
 
+    def summary(self) -> str:
+        """The end-of-flight line about the log: records written, and any dropped or rejected."""
+        return self.ulog.stats.summary(f"flight log {self.ulog_path.name}")
+
     # ---- RecordSink ----------------------------------------------------------------------------
+    # Each record is packed here, on the caller's (control) thread, into the recorder's ring; a
+    # record the encoder cannot pack (a logging bug) is counted, never raised into the flight.
     def cycle(self, record: CycleRecord) -> None:
         if self.also is not None:
             self.also.cycle(record)
-        self.ulog.submit(record)
+        try:
+            self._enc.cycle(record)
+        except Exception as exc:
+            self.ulog.count_rejected(exc)
 
     def event(self, now_s: float, text: str) -> None:
         if self.also is not None:
@@ -549,26 +556,47 @@ class FlightRecorder:
         if self.tlog is None:
             return
         unix_us = int((self.unix0_s + (now_s - self.t0_s)) * 1e6)
-        for f in self._rx_frames.feed(frame) if direction is FrameDirection.RX else (frame,):
-            self.tlog.record_frame(unix_us, f)
+        if direction is FrameDirection.RX and (self._rx_frames.buffer or frame_length(frame) != len(frame)):
+            for f in self._rx_frames.feed(frame):   # a chunk of a byte stream: cut into whole frames
+                self.tlog.record_frame(unix_us, f)
+        else:   # one whole frame (what the transports hand over: frames the client accepted, or sent)
+            self.tlog.record_frame(unix_us, frame)
 
     # ---- FlightRecordHooks -------------------------------------------------------------------
     def telemetry(self, sample: object) -> None:
         """A PX4 telemetry sample as it arrived (position, attitude, IMU, SYS_STATUS, battery, RC)."""
-        self.ulog.submit(sample)
+        encode = self._enc.telemetry.get(type(sample))
+        if encode is None:
+            self.ulog.count_rejected(TypeError(f"no ULog encoding for {type(sample).__name__}"))
+            return
+        try:
+            encode(sample)
+        except Exception as exc:
+            self.ulog.count_rejected(exc)
 
     def vehicle(self, view: VehicleView) -> None:
-        self.ulog.submit(view)
+        try:
+            self._enc.vehicle(view)
+        except Exception as exc:
+            self.ulog.count_rejected(exc)
 
     def link(self, snapshot: LinkSnapshot) -> None:
-        self.ulog.submit(snapshot)
+        try:
+            self._enc.link(snapshot)
+        except Exception as exc:
+            self.ulog.count_rejected(exc)
 
     def loop(self, now_s: float, dt_s: float, compute_s: float, jitter_s: float, overruns: int, cycle: int) -> None:
-        # a plain tuple: every cycle, so the cheapest record there is (a frozen dataclass costs more)
-        self.ulog.submit((now_s, dt_s, compute_s, jitter_s, overruns, cycle))
+        try:
+            self._enc.loop(now_s, dt_s, compute_s, jitter_s, overruns, cycle)
+        except Exception as exc:
+            self.ulog.count_rejected(exc)
 
     def arm(self, record: ArmRecord) -> None:
-        self.ulog.submit(record)
+        try:
+            self._enc.arm(record)
+        except Exception as exc:
+            self.ulog.count_rejected(exc)
 
 
 def open_flight_recorder(log_dir: str | os.PathLike[str], now_s: float, *, also: RecordSink | None = None,

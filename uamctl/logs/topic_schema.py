@@ -107,26 +107,46 @@ class TopicSchema:
                 out.append(f.name)
         return out
 
+    @property
+    def struct_format(self) -> str:
+        """The record's ``struct`` format (little endian, timestamp first, arrays as counts)."""
+        return self._struct.format
+
+    def flatten(self, timestamp_us: int, values: Sequence[Any]) -> list[Any]:
+        """``[timestamp, *fields]`` with each array field's elements in its place: the values
+        :attr:`struct_format` packs. ``values`` holds one entry per field (a sequence for arrays).
+
+        Raises ``ValueError`` naming the topic and field when an array has the wrong length."""
+        if len(values) != len(self.fields):
+            raise ValueError(f"{self.name}: expected {len(self.fields)} values, got {len(values)}")
+        if not self._arrays:
+            return [timestamp_us, *values]
+        flat: list[Any] = [timestamp_us]
+        for v, n in zip(values, self._counts, strict=True):
+            if n:
+                if len(v) != n:
+                    name = self.fields[self._counts.index(n)].name
+                    raise ValueError(f"{self.name}: array field (e.g. {name}) expected {n} values, got {len(v)}")
+                flat.extend(v)
+            else:
+                flat.append(v)
+        return flat
+
+    def flatten_object(self, timestamp_us: int, obj: Any) -> list[Any]:
+        """:meth:`flatten` of the attributes of ``obj`` named like the fields (a law's status)."""
+        try:
+            values = [getattr(obj, f.name) for f in self.fields]
+        except AttributeError as exc:
+            raise ValueError(f"{self.name}: record object lacks a field ({exc})") from None
+        return self.flatten(timestamp_us, values)
+
     def pack(self, timestamp_us: int, values: Sequence[Any]) -> bytes:
         """Pack one record; ``values`` holds one entry per field (a sequence for arrays).
 
         Raises ``ValueError`` naming the topic and field when a value does not fit its type:
         a wrong record is a bug in the caller.
         """
-        if len(values) != len(self.fields):
-            raise ValueError(f"{self.name}: expected {len(self.fields)} values, got {len(values)}")
-        if self._arrays:
-            flat: list[Any] = [timestamp_us]
-            for v, n in zip(values, self._counts, strict=True):
-                if n:
-                    if len(v) != n:
-                        name = self.fields[self._counts.index(n)].name
-                        raise ValueError(f"{self.name}: array field (e.g. {name}) expected {n} values, got {len(v)}")
-                    flat.extend(v)
-                else:
-                    flat.append(v)
-        else:
-            flat = [timestamp_us, *values]
+        flat = self.flatten(timestamp_us, values)
         try:
             return self._struct.pack(*flat)
         except struct.error as exc:
@@ -134,11 +154,11 @@ class TopicSchema:
 
     def pack_object(self, timestamp_us: int, obj: Any) -> bytes:
         """Pack the attributes of ``obj`` named like the fields (a dataclass of the law's status)."""
+        flat = self.flatten_object(timestamp_us, obj)
         try:
-            values = [getattr(obj, f.name) for f in self.fields]
-        except AttributeError as exc:
-            raise ValueError(f"{self.name}: record object lacks a field ({exc})") from None
-        return self.pack(timestamp_us, values)
+            return self._struct.pack(*flat)
+        except struct.error as exc:
+            raise ValueError(f"{self.name}: a value does not fit its field type ({exc})") from None
 
 
 def topic(name: str, *fields: tuple[str, str] | tuple[str, str, int], doc: str = "") -> TopicSchema:
