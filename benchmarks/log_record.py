@@ -43,7 +43,30 @@ def _timed(name: str):  # type: ignore[no-untyped-def]
         getattr(self.rec, name)(*args)
         self.wall_s += time.perf_counter() - c0
         self.cpu_s += time.thread_time() - u0
+        if self.calls is not None:
+            self.calls.append((name, args))
     return call
+
+
+def replay_cost(calls: list, out_dir: str, repeats: int = 5) -> tuple[float, float]:
+    """The recorder calls of a flight replayed back to back into fresh recorders (same records,
+    same order, a real file): thread-CPU µs per control cycle, (min, median) over ``repeats``.
+    Less sensitive to machine load than the in-flight per-cycle times (no other work between
+    the calls, and the minimum over repeats drops the runs the scheduler interrupted)."""
+    from uamctl.flight.flight_log import FlightRecorder
+
+    cycles = sum(1 for name, _ in calls if name == "cycle")
+    costs = []
+    for k in range(repeats):
+        rec = FlightRecorder(os.path.join(out_dir, f"replay_{k}.ulg"), os.path.join(out_dir, f"replay_{k}.tlog"),
+                             0.0).start()
+        bound = [(getattr(rec, name), args) for name, args in calls]
+        u0 = time.thread_time()
+        for f, args in bound:
+            f(*args)
+        costs.append((time.thread_time() - u0) / cycles * 1e6)
+        rec.close()
+    return min(costs), float(np.median(costs))
 
 
 class _TimedRecorder:
@@ -51,10 +74,13 @@ class _TimedRecorder:
     spends inside the recorder's calls (what recording costs it directly, without the cycle
     record and the laws' status the core builds only when something records)."""
 
-    def __init__(self, rec) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, rec, capture: bool = False) -> None:  # type: ignore[no-untyped-def]
         self.rec = rec
         self.cpu_s = 0.0
         self.wall_s = 0.0
+        # every call, for replay_cost (only in a flight of its own: the kept records would make
+        # the garbage collector's passes, and so the timed cycles, longer)
+        self.calls: list[tuple[str, tuple]] | None = [] if capture else None
 
     cycle, event, frame = _timed("cycle"), _timed("event"), _timed("frame")
     telemetry, vehicle, link, loop, arm = _timed("telemetry"), _timed("vehicle"), _timed("link"), _timed("loop"), _timed("arm")
@@ -120,7 +146,7 @@ class _TimedCore:
         self.core.handle_timer(now_s)
 
 
-def fly(record: bool, seconds: float, out_dir: str, seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
+def fly(record: bool, seconds: float, out_dir: str, seed: int, capture: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
     """One lockstep hover: per mission cycle, wall and thread-CPU µs; ``info`` has the recorder's
     own per-cycle times (``rec_wall``/``rec_cpu``, µs) and counts when recording."""
     from sitl.lockstep import Lockstep
@@ -138,7 +164,7 @@ def fly(record: bool, seconds: float, out_dir: str, seed: int) -> tuple[np.ndarr
     path = os.path.join(out_dir, f"bench_{seed}.ulg")
     if record:
         rec = FlightRecorder(path, os.path.join(out_dir, f"bench_{seed}.tlog"), 0.0, config=cfg).start()
-        timed_rec = _TimedRecorder(rec)
+        timed_rec = _TimedRecorder(rec, capture)
     core = FlightCore(cfg, hover(2.0, seconds), LawController("gftsmc", "iohtc", load_vehicle()), 0.0,
                       sink=timed_rec, unix_time_s=0.0)
     timed = _TimedCore(core, timed_rec)
@@ -165,7 +191,7 @@ def fly(record: bool, seconds: float, out_dir: str, seed: int) -> tuple[np.ndarr
         writers = [r._thread for r in (rec.ulog, rec.tlog) if r is not None]
         writer_cpu_s = sum(time.clock_gettime(time.pthread_getcpuclockid(th.ident)) for th in writers)
         st = rec.close(result="benchmark")
-        info.update(rec_wall=np.array(rec_wall) * 1e6, rec_cpu=np.array(rec_cpu) * 1e6,
+        info.update(calls=timed_rec.calls, rec_wall=np.array(rec_wall) * 1e6, rec_cpu=np.array(rec_cpu) * 1e6,
                     writer_cpu_per_cycle_us=writer_cpu_s / max(1, timed.k) * 1e6,
                     summary=rec.summary(), written=st.written, dropped=st.dropped, rejected=st.rejected, bytes=os.path.getsize(path),
                     max_buffered=st.max_buffered_bytes, buffer=st.buffer_bytes)
@@ -191,6 +217,7 @@ def main() -> None:
                 cpu[record].append(c)
                 if record:
                     infos.append(info)
+        lo, med = replay_cost(fly(True, args.seconds, d, seed=0, capture=True)[2]["calls"], d)
     for what, data in (("wall", wall), ("cpu", cpu)):
         a, b = np.concatenate(data[False]), np.concatenate(data[True])
         for case, x in (("recording_off", a), ("recording_on", b)):
@@ -202,6 +229,8 @@ def main() -> None:
         x = np.concatenate([i[f"rec_{what}"] for i in infos])
         emit("recorder_calls", f"{what}_p50", np.percentile(x, 50), "us")
         emit("recorder_calls", f"{what}_p99", np.percentile(x, 99), "us")
+    emit("recorder_replay", "cpu_min", lo, "us", per="cycle")
+    emit("recorder_replay", "cpu_median", med, "us", per="cycle")
     emit("writer_thread", "cpu_per_cycle", float(np.mean([i["writer_cpu_per_cycle_us"] for i in infos])), "us")
     emit("recording_on", "cycles", sum(x.size for x in wall[True]), "cycles")
     emit("recording_on", "records_dropped", sum(i["dropped"] for i in infos), "records")

@@ -26,9 +26,9 @@ emulation does the same way:
   are the received ones (float32, so they match the companion's log bit for bit); in the other
   modes it is the attitude controller's output.
 
-Cost: a record is packed (one ``struct.pack``) and queued on the step; the file is written by
-:class:`uamctl.logs.recorder.ULogRecorder`'s background thread (PX4's logger thread and write
-buffer), never on the physics path. Fields PX4 fills from hardware the SITL does not model are
+Cost: a record is packed (one ``struct.pack``) into :class:`uamctl.logs.recorder.ULogRecorder`'s
+byte ring on the step; its background thread only writes the ring to the file (PX4's logger
+thread and write buffer), never on the physics path. Fields PX4 fills from hardware the SITL does not model are
 0 (NaN where PX4 itself uses NaN for "unknown").
 """
 

@@ -155,3 +155,17 @@ def test_law_status_is_logged_as_is() -> None:
     assert t["error[0]"][0] == np.float32(st.error[0]) == np.float32(0.3)
     assert t["sliding_variable[0]"][0] == np.float32(st.sliding_variable[0])
     assert t["updates"][0] == st.updates == 1
+
+
+def test_tlog_frames_wrap_around_the_ring_intact() -> None:
+    out = _KeepOpen()
+    codec = MavCodec(1, 195)
+    rec = TlogRecorder(out, RecorderConfig(buffer_bytes=4096, flush_interval_s=10.0)).start()
+    frames = [codec.encode(message_class("SYSTEM_TIME")(1_700_000_000_000_000 + i, i)) for i in range(600)]
+    for k, f in enumerate(frames):
+        assert rec.record_frame(1_700_000_000_000_000 + k, f)
+        if k % 80 == 79:
+            rec._drain_once()
+    rec.close()
+    log = read_tlog(out.getvalue())
+    assert [r.frame for r in log.records] == frames and log.bad_frames == 0

@@ -103,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
             watcher.cancel()
             sink.close(result="not finished (interrupted)" if result is None else
                        "flight succeeded" if result.success else f"flight FAILED: {result.failure}")
+            say(sink.summary())
 
     try:
         result = run_loop(flight())
@@ -117,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     ulg = sink.ulog_path
     paths = [*sink.paths, *buffered.write(ulg.parent, prefix=ulg.stem + ".")]
     png = plot(buffered, sidecar(ulg, "png"), "UAM-GFTSMC 2022 square: GFTSMC + IOHTC on the SITL")
-    summary = result_dict(result)
+    summary = result_dict(result) | sink.stats_dict()
     summary["rms_bound_m"] = RMS_BOUND_M
     summary["within_bound"] = bool(result.tracking.rms_norm_m < RMS_BOUND_M)
     summary["wall_time_s"] = time.monotonic() - t0

@@ -275,6 +275,7 @@ def run(args: argparse.Namespace) -> int:
         if log_sink is not None:
             log_sink.close(result=("not finished (interrupted)" if result is None else
                                    "flight succeeded" if result.success else f"flight FAILED: {result.failure}"))
+            say(log_sink.summary())
     assert result is not None
     if log_sink is not None:
         from uamctl.logs.naming import sidecar
@@ -282,7 +283,7 @@ def run(args: argparse.Namespace) -> int:
         ulg = log_sink.ulog_path
         buffered.write(ulg.parent, prefix=ulg.stem + ".")
         plot(buffered, sidecar(ulg, "png"), f"{mission.name}: {config.control.position_law}+{config.control.attitude_law}")
-        sidecar(ulg, "result.json").write_text(json.dumps(result_dict(result), indent=1))
+        sidecar(ulg, "result.json").write_text(json.dumps(result_dict(result) | log_sink.stats_dict(), indent=1))
         say(f"flight log: {ulg} ({ulg.stat().st_size / 1e6:.1f} MB), {ulg.with_suffix('.tlog').name} beside it; "
             f"`uamctl log list {args.log_dir}` lists the flights there")
     attitude = None
@@ -291,7 +292,7 @@ def run(args: argparse.Namespace) -> int:
 
         attitude = attitude_tracking(buffered.records(), stand[0], stand[1].heading_rad or 0.0)
     if args.json:
-        out_dict = result_dict(result)
+        out_dict = result_dict(result) | (log_sink.stats_dict() if log_sink is not None else {})
         if attitude is not None:
             out_dict["attitude_tracking"] = attitude
         print(json.dumps(out_dict))

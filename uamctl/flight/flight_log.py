@@ -8,11 +8,13 @@ it arrives, PX4's state on every change, the link statistics once a second, ever
 timing, every arm cycle. uamctl's topics keep every sample; the PX4-named ones are written at
 PX4's own logger intervals (:data:`uamctl.logs.px4_topics.LOGGER_INTERVAL_US`), as a PX4 log has them.
 
-Nothing heavy runs on the control thread: a record is a frozen object appended to the ULog
-recorder's bounded queue (:meth:`uamctl.logs.recorder.ULogRecorder.submit`); the writer thread
-turns it into the ULog messages of :mod:`uamctl.logs.topics` and :mod:`uamctl.logs.px4_topics`
-(:class:`_Encoder`), writes and fsyncs. ``benchmarks/log_record.py`` measures what the control
-thread pays.
+Each record is packed on the caller's (control) thread, straight into the ULog recorder's
+preallocated byte ring (:class:`_Encoder`: one precompiled struct per topic of
+:mod:`uamctl.logs.topics` and :mod:`uamctl.logs.px4_topics`, fields passed flat); the writer
+thread only writes the ring's bytes to the file (:mod:`uamctl.logs.recorder`), so it never holds
+the interpreter lock while the control thread waits for it. A full ring drops records, counted
+and reported (a ULog dropout, :meth:`FlightRecorder.summary`). ``benchmarks/log_record.py``
+measures what the control thread pays.
 
 The log's clock is the companion's monotonic clock minus its value at the recorder's start
 (info ``uam_clock_origin_s``); ``uam_link_stats.timesync_offset_s`` is PX4's boot clock minus
@@ -527,6 +529,15 @@ class FlightRecorder:
     def summary(self) -> str:
         """The end-of-flight line about the log: records written, and any dropped or rejected."""
         return self.ulog.stats.summary(f"flight log {self.ulog_path.name}")
+
+    def stats_dict(self) -> dict[str, Any]:
+        """The recorder's counts for a flight's result JSON (``flight_log``)."""
+        st = self.ulog.stats
+        return {"flight_log": {"path": str(self.ulog_path), "records_written": st.written,
+                               "records_dropped": st.dropped, "records_rejected": st.rejected,
+                               "write_errors": st.write_errors, "bytes_written": st.bytes_written,
+                               "max_buffered_bytes": st.max_buffered_bytes, "buffer_bytes": st.buffer_bytes,
+                               "last_error": st.last_error}}
 
     # ---- RecordSink ----------------------------------------------------------------------------
     # Each record is packed here, on the caller's (control) thread, into the recorder's ring; a

@@ -444,7 +444,7 @@ class ULogRecorder(_BackgroundSink):
 class TlogRecorder(_BackgroundSink):
     """Record raw MAVLink frames (both directions) to a .tlog without blocking the link."""
 
-    _TS = struct.Struct(">Q")
+    _ts_pack_into = staticmethod(struct.Struct(">Q").pack_into)
 
     def __init__(self, out: BinaryIO | str, config: RecorderConfig | None = None) -> None:
         super().__init__(out, config or RecorderConfig(), "tlog-recorder")
@@ -454,17 +454,30 @@ class TlogRecorder(_BackgroundSink):
         return self
 
     def record_frame(self, unix_time_us: int, frame: bytes) -> bool:
+        """One .tlog record: the big-endian µs timestamp, then the frame as it went on the wire
+        (the ring's bookkeeping inlined: several frames a control cycle)."""
+        n = 8 + len(frame)
         if not 0 <= unix_time_us < 2**64:
             return self._reject(ValueError(f"tlog timestamp {unix_time_us} out of range"), False)
-        n = 8 + len(frame)
         if n > _MAX_MESSAGE:
             return self._reject(ValueError(f"tlog frame of {len(frame)} bytes is not a MAVLink frame"), False)
-        pos = self._reserve(n, unix_time_us)
-        if pos < 0:
-            return False
-        self._TS.pack_into(self._buf, pos, unix_time_us)
-        self._mv[pos + 8:pos + n] = frame
-        self._commit(pos, n)
+        head = self._head
+        if head + n - self._tail > self._cap or self._slow:
+            pos = self._reserve(n, unix_time_us)
+            if pos < 0:
+                return False
+            head = self._head
+        else:
+            pos = self._pos
+        self._ts_pack_into(self._buf, pos, unix_time_us)
+        end = pos + n
+        self._mv[pos + 8:end] = frame
+        if end >= self._cap:
+            self._commit(pos, n)
+            return True
+        self._pos = end
+        head = self._head = head + n
+        self._recorded += 1
+        if head - self._tail > self._max_depth:
+            self._max_depth = head - self._tail
         return True
-
-

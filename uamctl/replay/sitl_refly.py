@@ -203,6 +203,7 @@ def refly(flight: FlightData, *, position_law: str, attitude_law: str, out_dir: 
     finally:
         sink.close(result="not finished" if result is None else
                    "flight succeeded" if result.success else f"flight FAILED: {result.failure}")
+        say(sink.summary())
         if sitl.poll() is None:
             os.killpg(sitl.pid, signal.SIGINT)
             try:
