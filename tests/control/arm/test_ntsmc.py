@@ -77,3 +77,32 @@ def test_finite_time_reaching_on_the_surface():
     assert abs(np.interp(t_reach, hist[:, 0], hist[:, 1])) < 0.03 * e0
     # Finite time, not exponential: at t/2 the surface still leaves (1/2)^(5/2) = 18 % of e0.
     assert np.interp(0.5 * t_reach, hist[:, 0], hist[:, 1]) == pytest.approx(0.5**2.5 * e0, rel=0.15)
+
+
+def test_scalar_law_equals_the_array_form_within_1e_12():
+    """The law runs per joint on plain floats; its array form (the paper's equations in numpy, as
+    the law was written before issue 13) gives the same sliding variable and torque within 1e-12
+    relative (numpy's SIMD power and BLAS product round differently from libm's pow and an
+    in-order sum: a few ulp), over 2000 seeded states from 1e-6 to 10 rad/s errors, with exact
+    zeros of ė among them."""
+    rng = np.random.default_rng(5)
+    law = Ntsmc(ARM)
+    g = law.gains
+    r = g.p / g.q
+    for k in range(2000):
+        q = rng.uniform(-1.5, 1.5, 3)
+        qd = rng.normal(size=3)
+        scale = 10.0 ** rng.uniform(-6, 1)
+        rv = qd + rng.normal(size=3) * scale
+        if k % 10 == 0:
+            rv[k % 3] = qd[k % 3]   # ė = 0 exactly on one joint
+        ref = JointReference(q + rng.normal(size=3) * scale, rv, rng.normal(size=3))
+        cmd = law.update(JointState(q, qd), ref, 0.02)
+        e, ed = ref.position_rad - q, ref.velocity_rad_s - qd
+        s = e + np.sign(ed) * np.abs(ed) ** r / g.beta
+        m, h = ARM.terms(q, qd)
+        v = ref.acceleration_rad_s2 + g.beta / r * np.sign(ed) * np.abs(ed) ** (2.0 - r) \
+            + g.zeta * np.minimum(np.maximum(s / g.boundary_layer_rad, -1.0), 1.0)
+        u = np.clip(m @ v + h, -ARM.torque_limit_nm, ARM.torque_limit_nm)
+        np.testing.assert_allclose(law.status().sliding_variable, s, rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(cmd.torque_nm, u, rtol=1e-12, atol=1e-15)

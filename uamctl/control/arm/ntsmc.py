@@ -20,12 +20,13 @@ Saturation: ``u`` is clamped at the supply voltage by :class:`uamctl.control.arm
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from uamctl.config.schema import ConfigError, param
-from uamctl.control.arm.common import JointLawBase, check_dt, errors, sig, unit_sat
+from uamctl.control.arm.common import JointLawBase, check_dt, errors
 from uamctl.control.arm.output import ServoOutputOptions
 from uamctl.control.arm.types import JointCommand, JointModel, JointReference, JointState
 
@@ -54,13 +55,36 @@ class Ntsmc(JointLawBase):
         super().__init__(arm, output)
 
     def update(self, state: JointState, reference: JointReference, dt_s: float) -> JointCommand:
+        """The law per joint on plain floats (numpy's per-call cost dominates on 3 joints: about
+        half the time of the array form). Not bit for bit the array form: numpy's SIMD ``power``
+        and its BLAS matrix-vector product round differently from libm's ``pow`` and an in-order
+        sum (within a few ulp; ``tests/control/arm/test_ntsmc.py`` bounds it at 1e-12 relative)."""
         check_dt(dt_s)
         g = self.gains
         q, qd, e, ed, _finite = errors(state, reference, self.arm.n_joints)
-        with np.errstate(all="ignore"):
-            s = e + sig(ed, self._r) / g.beta
-            m, h = self.arm.terms(q, qd)
-            v = np.asarray(reference.acceleration_rad_s2, dtype=float) + g.beta / self._r * sig(ed, 2.0 - self._r) \
-                + g.zeta * unit_sat(s / g.boundary_layer_rad)
-            u = m @ v + h
-        return self._record(self._out.command(u, q), e, ed, sliding_variable=s)
+        m, h = self.arm.terms(q, qd)
+        r, beta, phi = self._r, g.beta, g.boundary_layer_rad
+        k_ed, zeta = beta / r, g.zeta
+        acc = np.asarray(reference.acceleration_rad_s2, dtype=float).tolist()
+        n = len(acc)
+        s = [0.0] * n
+        v = [0.0] * n
+        for i, (ei, edi, ai) in enumerate(zip(e.tolist(), ed.tolist(), acc, strict=True)):
+            sg = 1.0 if edi > 0.0 else -1.0 if edi < 0.0 else edi   # np.sign: ±1, ±0, NaN
+            a = abs(edi)
+            try:
+                ar, ar2 = a ** r, a ** (2.0 - r)
+            except OverflowError:   # numpy's power gives inf here; Python's raises
+                ar, ar2 = math.inf, a ** (2.0 - r)
+            si = ei + sg * ar / beta
+            x = si / phi
+            sat = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x          # NaN stays NaN, as np.minimum/maximum
+            s[i] = si
+            v[i] = ai + k_ed * (sg * ar2) + zeta * sat
+        u = []
+        for mi, hi in zip(m.tolist(), h.tolist(), strict=True):
+            acc_i = 0.0
+            for mij, vj in zip(mi, v, strict=True):
+                acc_i += mij * vj
+            u.append(acc_i + hi)
+        return self._record(self._out.command(u, q), e, ed, sliding_variable=np.array(s))
