@@ -219,7 +219,7 @@ class FlightCore:
         self.safe_cycles = 0
         self._safe_active = False
         self._safe_hold: tuple[tuple[float, float, float], float] | None = None
-        self._last_valid: tuple[tuple[float, float, float], float] | None = None
+        self._last_valid: FusedState | None = None   # the newest valid estimate (_last_valid_hold)
         self._phase_t_at_interrupt = 0.0
         self._mission_resume_t_s = 0.0   # engage = pilot: mission time where a takeover interrupted it
         self.outcome = safety.OutcomeMonitor(config.safety)
@@ -450,8 +450,7 @@ class FlightCore:
         mission_finished = st is State.MISSION and now_s - self.phase_start_s >= self.mission.duration_s
         violation = ""
         if est.valid:
-            p = est.position_ned_m
-            self._last_valid = ((float(p[0]), float(p[1]), float(p[2])), yaw_of(est.q_wxyz))
+            self._last_valid = est
         if st in (State.TAKEOFF, State.MISSION, State.RESUMED) and self.origin_ned_m is not None and est.valid:
             violation = safety.check(self.config.safety, est, self.origin_ned_m,
                                      floor_active=st is not State.TAKEOFF)
@@ -557,8 +556,17 @@ class FlightCore:
             self._tell(now_s, f"flight: {self.law_fault}: level attitude, failsafe")
         return self._level_setpoint(est)
 
+    def _last_valid_hold(self) -> tuple[tuple[float, float, float], float] | None:
+        """Where (position, heading) the newest valid estimate put the vehicle: worked out only
+        when a hold needs it, not every cycle."""
+        est = self._last_valid
+        if est is None:
+            return None
+        p = est.position_ned_m
+        return (float(p[0]), float(p[1]), float(p[2])), yaw_of(est.q_wxyz)
+
     def _level_setpoint(self, est: FusedState) -> Setpoint:
-        hold = self._safe_hold or self._last_valid
+        hold = self._safe_hold or self._last_valid_hold()
         yaw = hold[1] if hold is not None else (yaw_of(est.q_wxyz) if est.attitude_valid else 0.0)
         hover = self.controller.safe_thrust_norm
         if hover is None:  # PX4's position control: hold where we last knew we were
@@ -570,7 +578,7 @@ class FlightCore:
         """Hold where the vehicle is (the law on a fixed reference) while the estimate is valid and
         the law healthy; otherwise level attitude with hover thrust (PX4's attitude loop)."""
         if not self._safe_active:
-            self._safe_hold = self._last_valid
+            self._safe_hold = self._last_valid_hold()
             self.safe_cycles = 0
         self.safe_cycles += 1
         if est.valid and not self.law_fault and self._safe_hold is not None:
