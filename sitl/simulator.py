@@ -215,9 +215,10 @@ class Simulator:
                     self.stats.action_errors.append(f"t={self.time_s:.3f}: {exc}")
             if self.rc is not None and s >= self._next_rc:
                 rc = self.rc
-                self.stack.on_manual_control(
-                    ManualControl(self.time_s, rc.roll, rc.pitch, rc.yaw, rc.throttle), self.time_s
-                )
+                sticks = ManualControl(self.time_s, rc.roll, rc.pitch, rc.yaw, rc.throttle)
+                self.stack.on_manual_control(sticks, self.time_s)
+                for ep in self.endpoints:   # input_rc, which the RC_CHANNELS stream sends
+                    ep.server.on_rc_input(sticks, self.time_s)
                 self._next_rc = s + self._rc_every
             if s >= self._next_control:
                 self._control_update()

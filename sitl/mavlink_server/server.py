@@ -103,6 +103,8 @@ _FTP_ERR_UNKNOWN_COMMAND, _FTP_ERR_FILE_NOT_FOUND = 7, 10
 _FTP_FILE_OPS = frozenset({3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15})
 
 STATUSTEXT_CHUNK = 50
+RC_INPUT_FRESH_S = 0.1
+"""RC input older than this is not streamed (the receiver stopped delivering: RC off or lost)."""
 # Streams built from the flight stack's StatusView / ControllerView (the others only read the
 # telemetry samples, so the views are not built for them).
 _NEEDS_STACK_VIEWS = frozenset({
@@ -195,6 +197,8 @@ class Px4MavlinkServer:
         self._param_due_s = math.inf
         self._setting_param: str | None = None
         self._announce: list[str] = []
+        self._rc_input: ManualControl | None = None
+        self._rc_input_s = -math.inf
         self._rebuild_streams(now_s)
         self._handlers: dict[int, Callable[[M.MAVLink_message, float], None]] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._on_heartbeat,
@@ -317,7 +321,10 @@ class Px4MavlinkServer:
         self._out.append(self.codec.encode(msg, self._unix(now_s)))
 
     def _rebuild_streams(self, now_s: float) -> None:
-        self._rate_mult = rate_multiplier(self._rates, self.config.datarate_b_s, flow_control=self.config.flow_control)
+        # PX4's streams count in the link budget by get_size(), 0 while their topic was never
+        # published: RC_CHANNELS only once an RC receiver delivered input_rc
+        budgeted = {k: v for k, v in self._rates.items() if k != M.MAVLINK_MSG_ID_RC_CHANNELS or self._rc_input is not None}
+        self._rate_mult = rate_multiplier(budgeted, self.config.datarate_b_s, flow_control=self.config.flow_control)
         old = self._streams
         self._streams = {}
         for msg_id, hz in self._rates.items():
@@ -443,7 +450,21 @@ class Px4MavlinkServer:
             return self._heartbeat()
         if msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return self._autopilot_version()
+        if msg_id == M.MAVLINK_MSG_ID_RC_CHANNELS:
+            rc = self._rc_input
+            if rc is None or now_s - self._rc_input_s > RC_INPUT_FRESH_S:
+                return None   # no receiver delivering: PX4 sends RC_CHANNELS only on input_rc updates
+            return tm.rc_channels(now_s, rc)
         return None
+
+    def on_rc_input(self, sticks: ManualControl, now_s: float) -> None:
+        """The RC receiver's newest sticks (the SITL's safety pilot, ``Simulator.set_rc``): what
+        ``input_rc`` carries, streamed as RC_CHANNELS."""
+        first = self._rc_input is None
+        self._rc_input = sticks
+        self._rc_input_s = now_s
+        if first:
+            self._rebuild_streams(now_s)   # input_rc advertised: RC_CHANNELS now in the budget
 
     def _home_alt(self, status, est) -> float:
         if est is None:

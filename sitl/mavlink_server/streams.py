@@ -49,6 +49,7 @@ ONBOARD_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 50.0,
     M.MAVLINK_MSG_ID_GPS_RAW_INT: GPS_UPDATE_HZ,        # "unlimited" in PX4
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 10.0,
+    M.MAVLINK_MSG_ID_RC_CHANNELS: 20.0,   # sent only while an RC receiver delivers (input_rc updates)
     M.MAVLINK_MSG_ID_SYS_STATUS: 5.0,
     M.MAVLINK_MSG_ID_VFR_HUD: 10.0,
 }

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as M
 
-from sitl.px4.interface import ControllerView, StatusView
+from sitl.px4.interface import ControllerView, ManualControl, StatusView
 from sitl.types import BatteryState, EstimatorOutput, ImuSample, Vec
 
 EARTH_RADIUS_M = 6371000.0   # PX4 MapProjection CONSTANTS_RADIUS_OF_EARTH
@@ -255,6 +255,25 @@ def battery_status(tel: VehicleTelemetry) -> M.MAVLink_message | None:
         _clamp_int(b.current_a * 100, -1, INT16_MAX), _clamp_int(b.discharged_mah, 0, 2**31 - 1), -1,
         remaining, time_remaining_s, charge_state, [0, 0, 0, 0], 0, 0,
     )
+
+
+RC_CHANNEL_COUNT = 8
+"""Channels of the SITL's emulated RC receiver: the four sticks, then four switches/knobs."""
+
+
+def rc_channels(now_s: float, sticks: ManualControl) -> M.MAVLink_message:
+    """RC_CHANNELS as PX4 streams it from ``input_rc`` (``streams/RC_CHANNELS.hpp``): the safety
+    pilot's sticks as the receiver's PWM (µs) in PX4's default channel map (``RC_MAP_ROLL`` 1,
+    ``RC_MAP_PITCH`` 2, ``RC_MAP_THROTTLE`` 3, ``RC_MAP_YAW`` 4; 1000-2000 µs, centre 1500,
+    throttle 0 at 1000), channels 5-8 at their centre, the unused ones UINT16_MAX; RSSI UINT8_MAX
+    (unknown: the SITL has no radio)."""
+    def pwm(x: float) -> int:
+        return _clamp_int(1500 + 500 * x, 1000, 2000)
+
+    chans = [pwm(sticks.roll), pwm(sticks.pitch), _clamp_int(1000 + 1000 * sticks.throttle, 1000, 2000),
+             pwm(sticks.yaw)] + [1500] * (RC_CHANNEL_COUNT - 4)
+    chans += [UINT16_MAX] * (18 - len(chans))
+    return M.MAVLink_rc_channels_message(time_boot_ms(now_s), RC_CHANNEL_COUNT, *chans, 255)
 
 
 def estimator_status(now_s: float, est: EstimatorOutput | None) -> M.MAVLink_message | None:

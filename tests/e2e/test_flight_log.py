@@ -21,6 +21,7 @@ from pyulog import ULog
 from pyulog.px4 import PX4ULog
 
 from sitl.lockstep import Lockstep, LockstepBusClient, drive
+from sitl.px4.interface import ManualControl
 from uamctl.app_config import FlightConfig
 from uamctl.control.types import PositionReference
 from uamctl.flight.arm import ArmRunner
@@ -101,6 +102,8 @@ def flown(tmp_path_factory):
                   arm=replace(cfg.arm, max_joint_speed_rad_s=3.0))
     v = load_vehicle()
     with Lockstep(seed=4) as ls:
+        # a safety pilot's transmitter on, sticks neutral (throttle centred): RC_CHANNELS streams
+        ls.sim.set_rc(ManualControl(0.0, 0.0, 0.0, 0.0, 0.5))
         client = LockstepBusClient(ls.sim.servo_bus, v, lambda: ls.sim.time_s)
         bus = ArmBus.from_vehicle(client, v)
         drive(bus.setup())
@@ -121,7 +124,7 @@ def test_every_declared_topic_is_written_at_its_rate(flown) -> None:
     path, core, arm = flown
     u = ULog(str(path))
     counts = {d.name: len(d.data["timestamp"]) for d in u.data_list}
-    expected = {t.name for t in FLIGHT_TOPICS} - P.LINK_DEPENDENT - T.PWM_TOPICS
+    expected = {t.name for t in FLIGHT_TOPICS} - T.PWM_TOPICS   # the RC topics too: the pilot's RC is on
     missing = sorted(expected - set(counts))
     assert not missing, f"declared but never written in a SITL flight: {missing}"
     for name in T.CONTROL_RATE_TOPICS:          # every control cycle (uam_command: every one that sent)
@@ -142,6 +145,15 @@ def test_every_declared_topic_is_written_at_its_rate(flown) -> None:
         assert gaps.min() >= interval_us and np.median(gaps) <= 1.25 * interval_us, (name, np.median(gaps))
         assert len(ts) >= 0.75 * (ts[-1] - ts[0]) / interval_us, name
     assert abs(counts[T.LINK_STATS.name] - core.cycles / 250) <= 2           # once a second
+    # RC_CHANNELS at PX4's 20 Hz (Onboard set): the neutral sticks, as PX4's manual_control_setpoint has them
+    for name in P.LINK_DEPENDENT:
+        assert abs(counts[name] - core.cycles / 250 * 20) <= 0.05 * core.cycles / 250 * 20 + 2, (name, counts[name])
+    rc = u.get_dataset(P.INPUT_RC.name).data
+    assert set(rc["channel_count"].tolist()) == {8} and set(rc["values[2]"].tolist()) == {1500}
+    mc = u.get_dataset(P.MANUAL_CONTROL_SETPOINT.name).data
+    for axis in ("roll", "pitch", "yaw", "throttle"):
+        assert set(mc[axis].tolist()) == {0.0}, axis
+    assert mc["valid"].all()
     # PX4's state as seen: the nav_states flown (OFFBOARD, then AUTO.LAND) and armed
     nav = set(u.get_dataset("vehicle_status").data["nav_state"].tolist())
     assert {14, 18} <= nav

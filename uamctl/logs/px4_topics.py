@@ -131,8 +131,10 @@ topics at every sample). vehicle_status, vehicle_land_detected and the RC topics
 change (vehicle_status also once a second)."""
 
 LINK_DEPENDENT: frozenset[str] = frozenset({MANUAL_CONTROL_SETPOINT.name, INPUT_RC.name})
-"""Written only when the link carries their MAVLink message (RC_CHANNELS): PX4's Onboard
-MAVLink mode on TELEM2 does not stream it by default, nor does the SITL's API link."""
+"""Written only when the link carries their MAVLink message (RC_CHANNELS): PX4's Onboard set
+streams it at 20 Hz (``mavlink_main.cpp``), but only while an RC receiver publishes ``input_rc``
+(``streams/RC_CHANNELS.hpp``): a vehicle with a safety pilot's transmitter on, not a PX4 SITL
+without RC. The SITL streams it while its emulated RC is on (``--fault rc:R:P:Y:T``)."""
 
 # Fields Flight Review's standard plots read, per topic (configured_plots.py: "Local Position
 # X/Y/Z", "Velocity", "Roll/Pitch/Yaw Angle" (roll/pitch/yaw from q and q_d by pyulog's

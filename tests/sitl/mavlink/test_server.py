@@ -12,7 +12,13 @@ from pymavlink.dialects.v20 import common as M
 from sitl.mavlink_server import LinkMode, ServerConfig
 from sitl.mavlink_server import param_protocol as pp
 from sitl.mavlink_server.streams import ONBOARD_RATES_HZ, datarate_bytes_s, frame_size_bytes
-from sitl.px4.interface import AttitudeSetpoint, MavResult, RatesSetpoint, TrajectorySetpoint
+from sitl.px4.interface import (
+    AttitudeSetpoint,
+    ManualControl,
+    MavResult,
+    RatesSetpoint,
+    TrajectorySetpoint,
+)
 from uamctl.mavlink.px4_modes import NavState
 
 NAN = float("nan")
@@ -110,7 +116,8 @@ def test_normal_mode_rates(make_rig):
 def test_link_budget_scaling_57600_vs_921600(make_rig):
     fast = make_rig(ServerConfig(datarate_b_s=datarate_bytes_s(0, 921600)))
     slow = make_rig(ServerConfig(datarate_b_s=datarate_bytes_s(0, 57600)))
-    nominal = sum(frame_size_bytes(i) * hz for i, hz in ONBOARD_RATES_HZ.items())
+    # RC_CHANNELS counts only once an RC receiver delivered (PX4's get_size() is 0 before)
+    nominal = sum(frame_size_bytes(i) * hz for i, hz in ONBOARD_RATES_HZ.items() if i != M.MAVLINK_MSG_ID_RC_CHANNELS)
     const = frame_size_bytes(M.MAVLINK_MSG_ID_HEARTBEAT) * 1.0
     assert fast.server.rate_multiplier == pytest.approx(1.0)   # 46080 B/s > nominal
     assert nominal < 46080
@@ -123,6 +130,26 @@ def test_link_budget_scaling_57600_vs_921600(make_rig):
         slow.server.handle_timer(slow.now)
         sent += len(slow.server.data_to_send())
     assert 0.8 * 2880 * 10 < sent < 1.02 * 2880 * 10
+    slow.server.on_rc_input(ManualControl(slow.now, 0.0, 0.0, 0.0, 0.0), slow.now)
+    rc = frame_size_bytes(M.MAVLINK_MSG_ID_RC_CHANNELS) * 20.0
+    assert slow.server.rate_multiplier == pytest.approx((2880 - const) / (nominal + rc))
+
+
+def test_rc_channels_stream_only_while_the_receiver_delivers(make_rig):
+    """PX4 streams RC_CHANNELS (Onboard set, 20 Hz) from input_rc, so only while an RC receiver
+    delivers: the SITL's safety pilot's sticks in PX4's default channel map, µs."""
+    rig = make_rig()
+    assert not [m for m in rig.run(1.0) if m.get_type() == "RC_CHANNELS"]   # no RC: none
+    got = []
+    for _ in range(100):   # 2 s of a 50 Hz receiver: roll right, throttle a quarter, yaw left
+        rig.server.on_rc_input(ManualControl(rig.now, 0.5, 0.0, -1.0, 0.25), rig.now)
+        got += [m for m in rig.run(0.02) if m.get_type() == "RC_CHANNELS"]
+    assert abs(len(got) - 40) <= 1
+    m = got[-1]
+    assert m.chancount == 8 and (m.chan1_raw, m.chan2_raw, m.chan3_raw, m.chan4_raw) == (1750, 1500, 1250, 1000)
+    assert m.chan5_raw == 1500 and m.chan9_raw == m.chan18_raw == 65535 and m.rssi == 255
+    rig.run(0.15)   # the receiver falls silent: its last input stays fresh for 0.1 s
+    assert not [m for m in rig.run(1.0) if m.get_type() == "RC_CHANNELS"]
 
 
 # ------------------------------------------------------------------ commands
