@@ -317,6 +317,21 @@ class Simulator:
         t0_wall = time.monotonic()
         t0_sim = self.time_s
         end = None if duration_s is None else t0_sim + duration_s
+
+        def wall_clock_s() -> float:
+            return t0_sim + (time.monotonic() - t0_wall) * speed_factor
+
+        links = [ep.link for ep in self.endpoints if ep.link is not None]
+        for link in links:   # what a link reads arrived at the wall clock's time (Link.receive)
+            link.wall_clock_s = wall_clock_s
+        try:
+            await self._paced(speed_factor, end, on_tick, max_sleep_s, t0_wall, t0_sim)
+        finally:
+            for link in links:
+                link.wall_clock_s = None
+
+    async def _paced(self, speed_factor: float, end: float | None, on_tick: Callable[[Simulator], None] | None,
+                     max_sleep_s: float, t0_wall: float, t0_sim: float) -> None:
         planned_s: float | None = None
         while not self._stop:
             target = t0_sim + (time.monotonic() - t0_wall) * speed_factor

@@ -9,6 +9,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from sitl.links.faults import LinkFaults
@@ -57,6 +58,8 @@ class Link:
     #: Link budget PX4 would compute (``MAV_x_RATE = 0`` -> baud/20), None for UDP.
     budget_b_s: float | None = None
     keep_order = False
+    #: SITL time now by the wall clock, while paced to it (None in lockstep: no wall clock)
+    wall_clock_s: Callable[[], float] | None = None
 
     def __init__(self, name: str, faults_in: LinkFaults | None = None, faults_out: LinkFaults | None = None) -> None:
         self.name = name
@@ -81,18 +84,27 @@ class Link:
 
     # --- polling contract ---------------------------------------------------------------------
     def receive(self, now_s: float) -> list[bytes]:
-        """Packets that have arrived by ``now_s`` (after faults)."""
-        for data in self._read_os(now_s):
+        """Packets that have arrived by ``now_s`` (after faults).
+
+        In real time (:meth:`sitl.simulator.Simulator.run_realtime` sets :attr:`wall_clock_s`),
+        the SITL services its links at the ticks it simulates, which run late when it catches up
+        behind the wall clock: what the OS hands over then arrived at the wall clock's SITL time,
+        not at the tick being simulated, and is delivered no earlier (else PX4's receipt stamps,
+        and the TIMESYNC answers, would be earlier than the companion sent: negative latencies)."""
+        t_in = now_s
+        if self.wall_clock_s is not None:
+            t_in = max(now_s, self.wall_clock_s())
+        for data in self._read_os(t_in):
             self.stats.packets_in += 1
             self.stats.bytes_in += len(data)
             if not self.faults_in.active:
-                self._in_q.push(self._arrival_s(now_s, data), data)
+                self._in_q.push(self._arrival_s(t_in, data), data)
                 continue
-            due = self.faults_in.delivery_time(now_s, self.keep_order)
+            due = self.faults_in.delivery_time(t_in, self.keep_order)
             if due is None:
                 self.stats.dropped_in += 1
                 continue
-            self._in_q.push(max(due, self._arrival_s(now_s, data)), data)
+            self._in_q.push(max(due, self._arrival_s(t_in, data)), data)
         return self._in_q.pop_due(now_s)
 
     def send(self, packets: list[bytes], now_s: float) -> None:

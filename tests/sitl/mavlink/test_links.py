@@ -169,3 +169,38 @@ def test_udp_link_with_latency_delays_delivery():
     finally:
         link.close()
         client.close()
+
+
+def test_a_packet_read_while_catching_up_is_not_delivered_before_it_arrived():
+    """Paced to the wall clock, the SITL services its links at the ticks it simulates, which run
+    late while it catches up: a datagram read then arrived at the wall clock's SITL time and must
+    not be handed to PX4 at an earlier tick (PX4's receipt stamp before the companion sent it:
+    the negative latencies `replay --with` showed on real-time SITL flights)."""
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))
+    link = UdpLink("api", 0, peer.getsockname()[1])
+    wall = [1.010]   # the SITL is 10 ms behind: simulating t = 1.000 at wall-clock SITL time 1.010
+    link.wall_clock_s = lambda: wall[0]
+    try:
+        peer.sendto(b"setpoint", link.local_address)
+        got: list[bytes] = []
+        for _ in range(100):   # the catch-up's ticks before the arrival: read, not delivered
+            got += link.receive(1.000)
+            if link.stats.packets_in:
+                break
+            os.sched_yield()
+        assert link.stats.packets_in == 1 and got == []
+        assert link.receive(1.008) == []
+        assert link.next_deadline() == pytest.approx(1.010)
+        assert link.receive(1.012) == [b"setpoint"]   # the first tick at or after its arrival
+        link.wall_clock_s = None                       # lockstep: the tick's own time
+        peer.sendto(b"next", link.local_address)
+        for _ in range(100):
+            got = link.receive(1.016)
+            if got:
+                break
+            os.sched_yield()
+        assert got == [b"next"]
+    finally:
+        link.close()
+        peer.close()
