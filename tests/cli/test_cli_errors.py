@@ -226,3 +226,18 @@ def test_log_list_lists_every_flight_of_a_directory(tmp_path: Path, capsys) -> N
     assert out[1].startswith("2026-03-01/12_30_05.ulg") and out[1].endswith("hover            flight succeeded")
     assert out[2].startswith("2026-03-01/12_30_05_1.ulg") and "flight FAILED: takeoff" in out[2]
     assert "    1.0s" in out[1] and out[-1] == "2 logs"
+
+
+def test_demo_finds_the_sitl_loggers_closed_ulogs(tmp_path) -> None:
+    """`uamctl demo` names the Pixhawk-side logs its SITL wrote, from the SITL's own output."""
+    from uamctl.cli.demo import pixhawk_logs
+
+    a = tmp_path / "pixhawk" / "2026-12-25" / "04_27_06.ulg"
+    a.parent.mkdir(parents=True)
+    a.write_bytes(b"ULog")
+    log = tmp_path / "sitl.log"
+    log.write_text(f"uamctl sitl: PX4 SITL emulation\nlogger: t=18.008 s opened {a}\n"
+                   f"logger: t=40.596 s closed {a} (628455 bytes)\n"
+                   f"logger: t=50.0 s closed {tmp_path / 'gone.ulg'} (10 bytes)\n")
+    assert pixhawk_logs(log) == [a]
+    assert pixhawk_logs(tmp_path / "missing.log") == []

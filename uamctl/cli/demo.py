@@ -20,6 +20,8 @@ from dataclasses import replace
 from pathlib import Path
 
 RMS_BOUND_M = 0.1
+PIXHAWK_LOG_DIR = "pixhawk"
+"""Where in ``--out`` the SITL's PX4 logger writes its ULog per armed period (the Pixhawk's side)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,17 +32,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _start_sitl(port: int, log_path: Path) -> subprocess.Popen:
+def _start_sitl(port: int, log_path: Path, px4_log_dir: Path) -> subprocess.Popen:
     from uamctl.cli.main import COMMANDS
 
     if "uamctl.cli.sitl" not in COMMANDS or importlib.util.find_spec("uamctl.cli.sitl") is None:
         raise RuntimeError("the built-in SITL (`uamctl sitl`) is not part of this installation; "
                            "install uamctl with its [sim] extra")
-    cmd = [sys.executable, "-m", "uamctl", "sitl"]
+    cmd = [sys.executable, "-m", "uamctl", "sitl", "--log-dir", str(px4_log_dir)]
     if port != 14540:
         cmd += ["--api-port", str(port)]
     log = log_path.open("wb")
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def pixhawk_logs(sitl_log: Path) -> list[Path]:
+    """The ULogs the SITL's PX4 logger closed, as its output names them
+    (``logger: t=… closed PATH (N bytes)``), that exist."""
+    try:
+        text = sitl_log.read_text(errors="replace")
+    except OSError:
+        return []
+    out = []
+    for line in text.splitlines():
+        if line.startswith("logger: t=") and " closed " in line:
+            path = Path(line.split(" closed ", 1)[1].rsplit(" (", 1)[0])
+            if path.is_file():
+                out.append(path)
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.monotonic()
     try:
-        sitl = _start_sitl(args.port, out / "sitl.log")
+        sitl = _start_sitl(args.port, out / "sitl.log", out / PIXHAWK_LOG_DIR)
     except RuntimeError as exc:
         print(f"uamctl demo: {exc}", file=sys.stderr)
         return 1
@@ -117,11 +135,13 @@ def run(args: argparse.Namespace) -> int:
                 sitl.wait()
     ulg = sink.ulog_path
     paths = [*sink.paths, *buffered.write(ulg.parent, prefix=ulg.stem + ".")]
+    pixhawk = pixhawk_logs(out / "sitl.log")
     png = plot(buffered, sidecar(ulg, "png"), "UAM-GFTSMC 2022 square: GFTSMC + IOHTC on the SITL")
     summary = result_dict(result) | sink.stats_dict()
     summary["rms_bound_m"] = RMS_BOUND_M
     summary["within_bound"] = bool(result.tracking.rms_norm_m < RMS_BOUND_M)
     summary["wall_time_s"] = time.monotonic() - t0
+    summary["pixhawk_logs"] = [str(p) for p in pixhawk]
     sidecar(ulg, "result.json").write_text(json.dumps(summary, indent=1))
     ok = result.success
     if args.json:
@@ -129,5 +149,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(metrics_table(result))
         print(f"logs: {', '.join(str(p) for p in paths)}" + (f", plot: {png}" if png else ""))
+        if pixhawk:
+            print(f"the SITL's own (Pixhawk-side) log: {', '.join(str(p) for p in pixhawk)} "
+                  f"(`uamctl replay {ulg} --with {pixhawk[-1]}` puts both sides on one time base)")
+        else:
+            print(f"the SITL wrote no Pixhawk-side log (never armed?); see {out / 'sitl.log'}")
         print("demo: flight succeeded" if ok else f"demo: flight FAILED: {result.failure}")
     return 0 if ok else 1
