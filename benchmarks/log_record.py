@@ -200,11 +200,164 @@ def fly(record: bool, seconds: float, out_dir: str, seed: int, capture: bool = F
     return np.array(samples) * 1e6, np.array(cpu) * 1e6, info
 
 
+class _Discard:
+    """A recorder that takes every call and keeps nothing: what the core and the harness spend
+    because something records (cycle records, the laws' status, state views, the tap), without
+    the recorder's own work."""
+
+    def cycle(self, record) -> None: ...  # type: ignore[no-untyped-def]
+    def event(self, now_s, text) -> None: ...  # type: ignore[no-untyped-def]
+    def frame(self, direction, now_s, frame) -> None: ...  # type: ignore[no-untyped-def]
+    def telemetry(self, sample) -> None: ...  # type: ignore[no-untyped-def]
+    def vehicle(self, view) -> None: ...  # type: ignore[no-untyped-def]
+    def link(self, snapshot) -> None: ...  # type: ignore[no-untyped-def]
+    def loop(self, *args) -> None: ...  # type: ignore[no-untyped-def]
+    def arm(self, record) -> None: ...  # type: ignore[no-untyped-def]
+
+
+def replay_on_off(out_dir: str, repeats: int) -> dict[str, tuple[float, float]]:
+    """The recorded hover of ``tests/flight/cycle_replay.py`` (the SITL's frames, open loop, no
+    SITL in the process) replayed into a fresh flight core with no recorder, a do-nothing one and
+    the real one, in alternating repeats: thread-CPU µs per mission cycle of everything the
+    control thread does (decode, laws, encode, and recording as the runner wires it: the loop
+    timing hook, an arm record every fifth cycle, the .tlog through TlogTap), (min, median)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flight"))
+    from cycle_replay import load, make_core
+
+    from uamctl.flight.flight_log import FlightRecorder
+    from uamctl.flight.manager import State
+
+    inputs, _ = load()
+    cycles = inputs.cycles()
+    costs: dict[str, list[float]] = {"off": [], "discard": [], "on": []}
+    for k in range(repeats):
+        for case in costs:
+            rec = None
+            if case == "on":
+                rec = FlightRecorder(os.path.join(out_dir, f"r{k}.ulg"), os.path.join(out_dir, f"r{k}.tlog"), 0.0).start()
+            sink = rec if case == "on" else _Discard() if case == "discard" else None
+            core = make_core("laws", sink)
+            timed = _TimedCore(core, sink)
+            cpu = 0.0
+            n = 0
+            for t, frames in cycles:
+                u0 = time.thread_time()
+                for f in frames:
+                    timed.receive_data(f, t)
+                if t >= core.next_deadline():
+                    core.handle_timer(t)
+                timed.tick(t)
+                timed.data_to_send()
+                du = time.thread_time() - u0
+                if core.manager.state is State.MISSION:
+                    cpu += du
+                    n += 1
+            if rec is not None:
+                rec.close()
+            costs[case].append(cpu / max(n, 1) * 1e6)
+    return {case: (min(v), float(np.median(v))) for case, v in costs.items()}
+
+
+def _replay_child(case: str, flags: str, n_max: int) -> None:
+    """Under callgrind (``--instructions``): replay the recorded hover with ``case``'s recorder,
+    instrumentation on for ``n_max`` mission cycles only (the parent switches it)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flight"))
+    from cycle_replay import load, make_core
+
+    from uamctl.flight.flight_log import FlightRecorder
+    from uamctl.flight.manager import State
+
+    def wait(name: str) -> None:
+        print(name, flush=True)
+        while not os.path.exists(os.path.join(flags, name)):
+            time.sleep(0.01)
+
+    inputs, _ = load()
+    rec = FlightRecorder(os.path.join(flags, "r.ulg"), os.path.join(flags, "r.tlog"), 0.0).start() if case == "on" else None
+    sink = rec if case == "on" else _Discard() if case == "discard" else None
+    core = make_core("laws", sink)
+    timed = _TimedCore(core, sink)
+    n, on = 0, False
+    for t, frames in inputs.cycles():
+        if not on and core.manager.state is State.MISSION:
+            wait("on")
+            on = True
+        for f in frames:
+            timed.receive_data(f, t)
+        if t >= core.next_deadline():
+            core.handle_timer(t)
+        timed.tick(t)
+        timed.data_to_send()
+        if on:
+            n += 1
+            if n >= n_max or core.manager.state is not State.MISSION:
+                break
+    wait("off")
+    print("cycles", n, flush=True)
+    if rec is not None:
+        rec.close()
+
+
+def instructions(case: str, n_cycles: int) -> float:
+    """Machine instructions per mission cycle of the replay with ``case``'s recorder, counted by
+    valgrind's callgrind (every thread: the writer's too): deterministic, so comparable under any
+    load, unlike the timed figures."""
+    import subprocess
+    import sys
+
+    with tempfile.TemporaryDirectory(prefix="uamctl-rec-cg-") as d:
+        out = os.path.join(d, "callgrind.out")
+        proc = subprocess.Popen(
+            ["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={out}", sys.executable,
+             __file__, "--child", case, "--flags", d, "--cycles", str(n_cycles)],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=dict(os.environ, PYTHONHASHSEED="0"))
+        assert proc.stdout is not None
+        cycles = 0
+        for line in proc.stdout:
+            word = line.split()
+            if word and word[0] in ("on", "off"):
+                subprocess.run(["callgrind_control", "-i", word[0], str(proc.pid)], check=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                open(os.path.join(d, word[0]), "w").close()
+            elif word and word[0] == "cycles":
+                cycles = int(word[1])
+        if proc.wait() != 0 or cycles == 0:
+            raise RuntimeError(f"{case}: the replay under callgrind failed (exit {proc.returncode})")
+        with open(out) as fh:
+            totals = next(line for line in fh if line.startswith("totals:"))
+        return int(totals.split()[1]) / cycles
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="mission (hover) seconds per flight")
     ap.add_argument("--rounds", type=int, default=2, help="alternating off/on rounds")
+    ap.add_argument("--replay-repeats", type=int, default=5, help="repeats of the recorded-hover replay (0: skip it)")
+    ap.add_argument("--instructions", type=int, default=0, metavar="CYCLES",
+                    help="only count the instructions of CYCLES mission cycles of the recorded-hover replay, "
+                         "recording off / do-nothing recorder / on, under valgrind's callgrind (~1 min each)")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--flags", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--cycles", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        _replay_child(args.child, args.flags, args.cycles)
+        return
+    if args.instructions:
+        per = {case: instructions(case, args.instructions) for case in ("off", "discard", "on")}
+        for case, n in per.items():
+            emit(f"replay_{case}", "instructions_per_cycle", n, "instructions", digits=0)
+        emit("replay_on", "instructions_added_per_cycle", per["on"] - per["off"], "instructions", digits=0)
+        emit("replay_on", "instructions_of_the_recorder_per_cycle", per["on"] - per["discard"], "instructions",
+             digits=0)
+        emit("machine", "load_average_1min", os.getloadavg()[0], "")
+        return
     wall: dict[bool, list[np.ndarray]] = {False: [], True: []}
     cpu: dict[bool, list[np.ndarray]] = {False: [], True: []}
     infos = []
@@ -218,6 +371,7 @@ def main() -> None:
                 if record:
                     infos.append(info)
         lo, med = replay_cost(fly(True, args.seconds, d, seed=0, capture=True)[2]["calls"], d)
+        on_off = replay_on_off(d, args.replay_repeats) if args.replay_repeats > 0 else {}
     for what, data in (("wall", wall), ("cpu", cpu)):
         a, b = np.concatenate(data[False]), np.concatenate(data[True])
         for case, x in (("recording_off", a), ("recording_on", b)):
@@ -231,6 +385,12 @@ def main() -> None:
         emit("recorder_calls", f"{what}_p99", np.percentile(x, 99), "us")
     emit("recorder_replay", "cpu_min", lo, "us", per="cycle")
     emit("recorder_replay", "cpu_median", med, "us", per="cycle")
+    for case, (lo_c, med_c) in on_off.items():   # the recorded hover replayed: off, do-nothing recorder, on
+        emit(f"replay_{case}", "cpu_min", lo_c, "us", per="mission cycle")
+        emit(f"replay_{case}", "cpu_median", med_c, "us", per="mission cycle")
+    if on_off:
+        emit("replay_on", "cpu_added_min", on_off["on"][0] - on_off["off"][0], "us", per="mission cycle")
+        emit("replay_on", "cpu_added_median", on_off["on"][1] - on_off["off"][1], "us", per="mission cycle")
     emit("writer_thread", "cpu_per_cycle", float(np.mean([i["writer_cpu_per_cycle_us"] for i in infos])), "us")
     emit("recording_on", "cycles", sum(x.size for x in wall[True]), "cycles")
     emit("recording_on", "records_dropped", sum(i["dropped"] for i in infos), "records")
