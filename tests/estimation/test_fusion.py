@@ -122,3 +122,25 @@ def test_laws_get_the_estimators_body_rate_not_the_raw_gyro_by_default():
     s = f.state(1.01)
     np.testing.assert_allclose(s.velocity_ned_m_s, [1.0, 0.0, 0.0])
     np.testing.assert_allclose(s.position_ned_m, [0.01, 0.0, -2.0])
+
+
+def test_filter_update_is_filterpys_bit_for_bit() -> None:
+    """StateFusion's Kalman update (filterpy's products without its copies) leaves x, P, y, K as
+    filterpy's own ``update`` does, bit for bit, over 300 seeded predict/update steps."""
+    import copy
+
+    rng = np.random.default_rng(3)
+    fusion = StateFusion()
+    kf = fusion._kf
+    kf.x = rng.normal(size=6)
+    ref = copy.deepcopy(kf)
+    for _ in range(300):
+        dt = float(rng.uniform(0.005, 0.05))
+        f, b, q = fusion._transition(dt)
+        for k in (kf, ref):
+            k.predict(u=np.zeros(3), B=b, F=f, Q=q)
+        z = rng.normal(size=6)
+        fusion._update_filter(z)
+        ref.update(z)
+        for name in ("x", "P", "y", "K", "S"):
+            assert np.array_equal(getattr(kf, name), getattr(ref, name)), name

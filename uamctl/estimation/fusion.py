@@ -165,8 +165,30 @@ class StateFusion:
             self._filter_time_s = s.sample_time_s
         else:
             self._predict_filter_to(s.sample_time_s)
-            self._kf.update(z)
+            self._update_filter(z)
         self._last_position = s
+
+    def _update_filter(self, z: Vec) -> None:
+        """filterpy's ``KalmanFilter.update(z)``: the same products in the same order (bit for
+        bit), without what this filter never reads and filterpy makes on every update — the deep
+        copy of ``z``, the ``x_post``/``P_post`` copies, ``reshape_z``'s ``atleast_2d``. A shape
+        this path was not written for goes through filterpy's own update."""
+        kf = self._kf
+        x = kf.x
+        if x.ndim != 1 or z.shape != x.shape:
+            kf.update(z)
+            return
+        kf._log_likelihood = kf._likelihood = kf._mahalanobis = None
+        h, r, p = kf.H, kf.R, kf.P
+        y = z - np.dot(h, x)
+        pht = np.dot(p, h.T)
+        s_mat = np.dot(h, pht) + r
+        si = kf.inv(s_mat)
+        k = np.dot(pht, si)
+        i_kh = kf._I - np.dot(k, h)
+        kf.y, kf.S, kf.SI, kf.K = y, s_mat, si, k
+        kf.x = x + np.dot(k, y)
+        kf.P = np.dot(np.dot(i_kh, p), i_kh.T) + np.dot(np.dot(k, r), k.T)
 
     def _accel_at(self, t_s: float, for_prediction: bool = True) -> Vec:
         if (for_prediction and not self.config.use_imu) or not self._imu_accel:
