@@ -47,7 +47,7 @@ def test_quiet_window_gives_the_events_of_a_full_walk(seed: int) -> None:
     rng = random.Random(seed)
     fast, full = _monitor(), _monitor()
     t = 0.0
-    events = 0
+    events = stale_seen = 0
     for _ in range(4000):
         t += rng.choice([0.0, 0.001, 0.004, 0.02, 0.3])     # repeats of a time too, and gaps
         op = rng.random()
@@ -62,6 +62,10 @@ def test_quiet_window_gives_the_events_of_a_full_walk(seed: int) -> None:
         a, b = fast.check(t), full.check(t)
         assert [[s.name for s in x] for x in a] == [[s.name for s in x] for x in b], t
         assert _state(fast) == _state(full), t
+        # the kept answer of stale_required() is the walk's over the streams as they are now
+        assert fast.stale_required() == tuple(s.name for s in fast.streams.values() if s.required and s.stale), t
+        stale_seen += bool(fast.stale_required())
         events += len(b[0]) + len(b[1])
     assert events > 10   # streams did go late and recover
+    assert stale_seen > 0   # and required streams went stale (the kept answer was not always empty)
     assert fast.deadlines < 0.7 * full.deadlines, (fast.deadlines, full.deadlines)   # and the window was used

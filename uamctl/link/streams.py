@@ -60,12 +60,15 @@ class StreamMonitor:
     # as after a request or a new stream, which can bring a deadline earlier.
     _quiet_until: float = field(default=-math.inf, repr=False)
     _checked_s: float = field(default=math.inf, repr=False)
+    # stale_required()'s answer, rebuilt where a stream's ``stale`` can change (check()'s walk, add)
+    _stale_required: tuple[str, ...] = field(default=(), repr=False)
 
     def add(self, name: str, msg_id: int, expected_hz: float, required: bool) -> None:
         late_after = max(self.late_factor / expected_hz, self.min_late_s)
         self.streams[msg_id] = StreamState(name, msg_id, expected_hz, required, late_after,
                                            stale_after_s=max(late_after, self.stale_s))
         self._quiet_until = -math.inf
+        self._stale_required = self._walk_stale_required()
 
     def mark_requested(self, msg_id: int, now_s: float) -> None:
         s = self.streams.get(msg_id)
@@ -132,7 +135,12 @@ class StreamMonitor:
                 quiet = min(quiet, self._deadline(s, s.stale_after_s))
         self._quiet_until = quiet
         self._checked_s = now_s
+        self._stale_required = self._walk_stale_required()
         return became_late, recovered
 
-    def stale_required(self) -> tuple[str, ...]:
+    def _walk_stale_required(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.streams.values() if s.required and s.stale)
+
+    def stale_required(self) -> tuple[str, ...]:
+        """The required streams that are stale (as of the last :meth:`check`), in request order."""
+        return self._stale_required
