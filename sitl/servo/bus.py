@@ -24,6 +24,7 @@ with a bad CRC addressed to a servo gets a CRC Error status from it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,11 +152,14 @@ class ServoBus:
             raise ValueError(f"voltages: need {len(self.ids)} joint angles and speeds, got {q.shape}, {qd.shape}")
         return np.array(self.step_servos(self._order, q.tolist(), qd.tolist(), now_s))
 
-    def voltages_list(self, joint_pos_rad: list[float], joint_vel_rad_s: list[float], now_s: float) -> list[float]:
-        """:meth:`voltages` on plain lists (the simulator's path: no array in, none out)."""
+    def voltages_list(self, joint_pos_rad: Sequence[float], joint_vel_rad_s: Sequence[float], now_s: float) -> list[float]:
+        """:meth:`voltages` on plain lists (the simulator's path: no array in, none out; another
+        sequence is copied to a list first)."""
         if len(joint_pos_rad) != len(self.ids) or len(joint_vel_rad_s) != len(self.ids):
             raise ValueError(f"voltages: need {len(self.ids)} joint angles and speeds, got {len(joint_pos_rad)}, {len(joint_vel_rad_s)}")
-        return self.step_servos(self._order, joint_pos_rad, joint_vel_rad_s, now_s)
+        q = joint_pos_rad if type(joint_pos_rad) is list else [float(x) for x in joint_pos_rad]
+        qd = joint_vel_rad_s if type(joint_vel_rad_s) is list else [float(x) for x in joint_vel_rad_s]
+        return self.step_servos(self._order, q, qd, now_s)
 
     def advance_bench(self, now_s: float) -> None:
         """Integrate the bench plant up to ``now_s`` (no-op without one)."""

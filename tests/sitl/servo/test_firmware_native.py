@@ -165,3 +165,13 @@ def test_flight_with_the_arm_moving_is_bit_identical(impl: firmware_bank.StepSer
     assert len(ref) == len(got) == 60
     for k, (a, b) in enumerate(zip(ref, got, strict=True)):
         assert np.array_equal(a, b), f"tick {k}: {a} != {b}"
+
+
+def test_voltages_list_takes_any_sequence_and_matches_voltages(impl: firmware_bank.StepServos) -> None:
+    a, b = ServoBus(VEH), ServoBus(VEH)
+    a.step_servos = b.step_servos = impl
+    for k in range(5):
+        q, qd = (0.1, 1.4, -2.2, 0.3 + 0.01 * k), np.full(4, 0.02)
+        assert a.voltages_list(q, qd, 0.004 * k) == b.voltages(np.array(q), qd, 0.004 * k).tolist()
+    with pytest.raises(ValueError, match="need 4"):
+        a.voltages_list([0.0] * 3, [0.0] * 3, 1.0)
