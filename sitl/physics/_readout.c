@@ -1,5 +1,8 @@
-/* The plant's truth readout (sitl.physics.plant.Plant.truth) in C: MuJoCo's state arrays to the
- * flat NED/FRD buffer whose slices are the TruthState's vectors.
+/* The plant's per-tick exchange with MuJoCo's arrays in C: the truth readout (Plant.truth: the
+ * state arrays to the flat NED/FRD buffer whose slices are the TruthState's vectors), the
+ * external forces (Plant._apply_external: wind drag and rotor gyroscopic/reaction torques into
+ * xfrc_applied) and the motor write (Plant._write_motor_ctrl: ESC commands through the thrust
+ * curve into ctrl).
  *
  * Why compiled: Plant.truth is called every PX4 update (4 ms) and was the largest single Python
  * function of the physics wrapper in the profile (benchmarks/profile_sitl.py: 18.4 us per tick
@@ -110,11 +113,94 @@ done:
     return result;
 }
 
+/* external_forces(xfrc6, wind3, gust3, act, ctrl, qvel, xmat9, kdv, jr, wmax, thrust_scale, rotor_tau_s,
+ *                 (s0, s1, s2, s3), va): Plant._apply_external's wind force and rotor torques. */
+static PyObject *external_forces(PyObject *self, PyObject *args) {
+    PyObject *ox, *ow, *og, *oa, *oc, *oq, *om;
+    double kdv, jr, wmax, tscale, tau, sp[4];
+    Py_ssize_t va;
+    if (!PyArg_ParseTuple(args, "OOOOOOOddddd(dddd)n", &ox, &ow, &og, &oa, &oc, &oq, &om, &kdv, &jr, &wmax, &tscale,
+                          &tau, &sp[0], &sp[1], &sp[2], &sp[3], &va))
+        return NULL;
+    dvec x, w, g, a, c, q, m;
+    dvec *all[7] = {&x, &w, &g, &a, &c, &q, &m};
+    PyObject *objs[7] = {ox, ow, og, oa, oc, oq, om};
+    const char *names[7] = {"xfrc", "wind", "gust", "act", "ctrl", "qvel", "xmat"};
+    int got = 0;
+    PyObject *result = NULL;
+    for (; got < 7; got++)
+        if (get_vec(objs[got], all[got], got == 0, names[got]) < 0) goto done;
+    if (x.n != 6 || w.n != 3 || g.n != 3 || a.n < 4 || c.n < 4 || m.n != 9 || va < 0 || va + 3 > q.n) {
+        PyErr_SetString(PyExc_ValueError, "external_forces: an index or size does not fit the arrays");
+        goto done;
+    }
+    double *f = (double *)x.view.buf;
+    const double *wn = w.p, *gn = g.p;
+    f[0] = kdv * (wn[1] + gn[1]);
+    f[1] = kdv * (wn[0] + gn[0]);
+    f[2] = -kdv * (wn[2] + gn[2]);
+    if (jr > 0.0) {
+        double k = wmax / sqrt(tscale), inv_tau = 1.0 / tau, h = 0.0, hdot = 0.0;
+        for (int i = 0; i < 4; i++) {
+            double ai = a.p[i], ci = c.p[i];
+            double wi = ai > 0.0 ? k * sqrt(ai) : 0.0;
+            h += sp[i] * wi;
+            hdot += sp[i] * ((ci > 0.0 ? k * sqrt(ci) : 0.0) - wi) * inv_tau;
+        }
+        double hz = jr * h, hzdot = jr * hdot;
+        double wx = q.p[va], wy = q.p[va + 1];
+        double tx = -wy * hz, ty = wx * hz, tz = -hzdot;
+        const double *r = m.p;
+        f[3] = r[0] * tx + r[1] * ty + r[2] * tz;
+        f[4] = r[3] * tx + r[4] * ty + r[5] * tz;
+        f[5] = r[6] * tx + r[7] * ty + r[8] * tz;
+    }
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    for (int i = got - 1; i >= 0; i--) PyBuffer_Release(&all[i]->view);
+    return result;
+}
+
+/* motor_ctrl(ctrl, (u0, u1, u2, u3), armed, curve_a, idle, thrust_scale, (m0, m1, m2, m3)):
+ * Plant._write_motor_ctrl's ESC command -> normalized thrust into ctrl[0:4]. */
+static PyObject *motor_ctrl(PyObject *self, PyObject *args) {
+    PyObject *oc;
+    double u[4], ms[4], a, idle, k;
+    int armed;
+    if (!PyArg_ParseTuple(args, "O(dddd)pddd(dddd)", &oc, &u[0], &u[1], &u[2], &u[3], &armed, &a, &idle, &k, &ms[0],
+                          &ms[1], &ms[2], &ms[3]))
+        return NULL;
+    dvec c;
+    if (get_vec(oc, &c, 1, "ctrl") < 0) return NULL;
+    if (c.n < 4) {
+        PyBuffer_Release(&c.view);
+        PyErr_SetString(PyExc_ValueError, "motor_ctrl: ctrl has fewer than 4 entries");
+        return NULL;
+    }
+    double *ctrl = (double *)c.view.buf;
+    if (!armed) {
+        for (int i = 0; i < 4; i++) ctrl[i] = 0.0;
+    } else {
+        double span = 1.0 - idle, out[4];
+        for (int i = 0; i < 4; i++) {
+            double v = (u[i] - idle) / span;
+            v = v < 0.0 ? 0.0 : v > 1.0 ? 1.0 : v;
+            out[i] = ((1.0 - a) * v + a * v * v) * k * ms[i];
+        }
+        for (int i = 0; i < 4; i++) ctrl[i] = out[i];
+    }
+    PyBuffer_Release(&c.view);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"truth_flat", truth_flat, METH_VARARGS, "Plant.truth's flat NED/FRD buffer from MuJoCo's arrays (see sitl/physics/plant.py)."},
+    {"external_forces", external_forces, METH_VARARGS, "Plant._apply_external's wind force and rotor torques into xfrc_applied."},
+    {"motor_ctrl", motor_ctrl, METH_VARARGS, "Plant._write_motor_ctrl's thrust curve into ctrl[0:4]."},
     {NULL, NULL, 0, NULL},
 };
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_readout", "Plant.truth's readout, compiled.", -1, methods};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_readout", "Plant.truth, _apply_external and _write_motor_ctrl on MuJoCo's arrays, compiled.", -1, methods};
 
 PyMODINIT_FUNC PyInit__readout(void) { return PyModule_Create(&module); }

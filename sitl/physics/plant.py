@@ -105,7 +105,7 @@ SPARE_MASS_SLOTS = 2
 _GRASP_CLOSE_MARGIN_M = 0.003   # gap within this of the payload diameter = fingers on it
 _GRASP_RELEASE_MARGIN_M = 0.008  # opened this far past the diameter = let go
 _FLU = np.array([1.0, -1.0, -1.0])  # FRD <-> FLU component signs (see sitl.physics.frames)
-_READOUT: Any = native.load("sitl.physics._readout")   # Plant.truth's flat buffer in C, if built
+_READOUT: Any = native.load("sitl.physics._readout")   # truth, external forces, motor write in C, if built
 
 
 def true_vehicle(vehicle: Vehicle, disturbances: Disturbances) -> Vehicle:
@@ -188,7 +188,8 @@ class Plant:
         self._grip = gripper_geometry(vehicle)
         self._grip_closed_rad, self._grip_gap_per_rad_m = self._grip.closed_rad, self._grip.gap_per_rad_m
         self._readout: Any = _READOUT
-        """The compiled truth readout (``sitl.physics._readout``), None: the Python one."""
+        """The compiled truth readout, external forces and motor write (``sitl.physics._readout``);
+        None: the Python ones."""
         self.n_joints = n_links
         self.n_servos = n_links + 1
         self.servo_ids = tuple(lk.servo_id for lk in vehicle.arm.links) + (vehicle.arm.gripper.servo_id,)
@@ -368,6 +369,10 @@ class Plant:
         self._write_motor_ctrl()
 
     def _write_motor_ctrl(self) -> None:
+        if self._readout is not None:   # the same in C (sitl/physics/_readout.c)
+            self._readout.motor_ctrl(self._ctrl, self._u, self._armed, self._curve_a, self._idle, self._thrust_scale,
+                                     self._motor_scale_list)
+            return
         ctrl = self._ctrl
         if not self._armed:
             ctrl[0:4] = 0.0
@@ -571,6 +576,14 @@ class Plant:
 
     def _apply_external(self) -> None:
         """Wind force and rotor torques on the vehicle body, joint loads on the servos."""
+        if self._readout is not None:   # the same in C (sitl/physics/_readout.c)
+            self._readout.external_forces(self._xfrc_vehicle, self._wind_ned, self._gust_ned, self._act, self._ctrl,
+                                          self._qvel, self._xmat_vehicle, self._kdv, self._jr, self._wmax,
+                                          self._thrust_scale, self._rotor_tau_s, self._spins_list, self._v_ang)
+            if self._loads_dirty:
+                self.data.qfrc_applied[self._joint_dof_for_servo] = self._joint_load
+                self._loads_dirty = False
+            return
         kdv = self._kdv
         wn, gn = self._wind_ned, self._gust_ned
         f = self._xfrc_vehicle
