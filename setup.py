@@ -1,7 +1,7 @@
 """The SITL's compiled, optional pieces (everything else is in pyproject.toml).
 
 ``sitl.servo._firmware``: the emulated servos' firmware step; ``sitl.physics._readout``: the
-plant's truth readout (why each: docs/performance.md and the sources' headers).
+plant's truth readout, external forces and motor write (why each: docs/performance.md and the sources' headers).
 ``optional=True``: without a working C compiler the build of these extensions is skipped with a
 warning and the install succeeds; ``sitl.native`` then finds none and the SITL uses the Python
 code beside each (the same results). The companion (``uamctl``) never needs it. ``-ffp-contract=off``: no fused
