@@ -33,7 +33,7 @@ from dataclasses import replace
 import numpy as np
 from _common import emit
 
-from uamctl.flight.types import FrameDirection
+from uamctl.flight.types import FRAME_DIRECTIONS
 from uamctl.logs.tlog_tap import TlogTap
 
 
@@ -94,7 +94,7 @@ class _TimedCore:
         self.cpu_s = 0.0
         self.k = 0
         self._now_s = 0.0
-        self.tap = (TlogTap(lambda d, frame, now: recorder.frame(FrameDirection(d), now, frame))
+        self.tap = (TlogTap(lambda d, frame, now: recorder.frame(FRAME_DIRECTIONS[d], now, frame))
                     if recorder is not None else None)
 
     def receive_data(self, data: bytes, now_s: float) -> None:

@@ -169,3 +169,27 @@ def test_tlog_frames_wrap_around_the_ring_intact() -> None:
     rec.close()
     log = read_tlog(out.getvalue())
     assert [r.frame for r in log.records] == frames and log.bad_frames == 0
+
+
+def test_a_block_of_topics_writes_what_each_would_and_falls_back_one_by_one() -> None:
+    out = _KeepOpen()
+    rec = ULogRecorder(out, _encoder(), RecorderConfig(buffer_bytes=4096, flush_interval_s=10.0)).start()
+    block = rec.block(("uam_loop_timing", "uam_mode"))
+    h_loop, h_mode = block.headers
+    n = 0
+    while block.put(*h_loop, 10 + n, 0.004, 1e-4, 0.0, 0, n, *h_mode, 10 + n, 14, 2, 0, False, 0, 0, 0):
+        n += 1                       # 33 + 23 bytes a block: the ring holds 73 of them
+    assert n == 4096 // 56
+    # the block did not fit (8 bytes left): one topic at a time, each record dropped and counted
+    st = rec.stats
+    assert (st.recorded, st.dropped) == (2 * n, 2)
+    rec._drain_once()
+    # a value that does not fit (nav_state 300 in a uint8): that record rejected, the other written
+    assert not block.put(*h_loop, 9000, 0.004, 1e-4, 0.0, 0, 9000, *h_mode, 9000, 300, 2, 0, False, 0, 0, 0)
+    assert block.put(*h_loop, 9001, 0.004, 1e-4, 0.0, 0, 9001, *h_mode, 9001, 14, 2, 0, False, 0, 0, 0)
+    stats = rec.close()
+    assert stats.rejected == 1 and stats.dropped == 2
+    log = read_ulog(out.getvalue())
+    assert list(log.topic("uam_loop_timing").data["cycle"]) == [*range(n), 9000, 9001]
+    assert list(log.topic("uam_mode").timestamp_us) == [10 + k for k in range(n)] + [9001]
+    assert log.dropouts and not log.file_corruption

@@ -208,6 +208,11 @@ class _Encoder:
         self._vlp, self._vatt = pk[P.VEHICLE_LOCAL_POSITION.name].put, pk[P.VEHICLE_ATTITUDE.name].put
         self._vangvel = pk[P.VEHICLE_ANGULAR_VELOCITY.name].put
         self._law_schemas = {T.POSITION_LAW.name: T.POSITION_LAW, T.ATTITUDE_LAW.name: T.ATTITUDE_LAW}
+        # the usual law cycle's five uamctl topics in one pack (estimate, reference, both laws, command)
+        block = rec.block((T.ESTIMATED_STATE.name, T.REFERENCE.name, T.POSITION_LAW.name, T.ATTITUDE_LAW.name,
+                           T.COMMAND.name))
+        self._block = block.put
+        self._h_est, self._h_ref, self._h_pos, self._h_att, self._h_cmd = block.headers
         self.q: tuple[float, float, float, float] | None = None      # newest attitude (for heading, accel)
         self.specific_force_frd: tuple[float, float, float] | None = None
         self.discharged_mah = math.nan
@@ -247,6 +252,11 @@ class _Encoder:
         t = self.us(r.time_s)
         age = r.position_age_s
         pos_us = self.us(r.time_s - age) if math.isfinite(age) else t
+        ref, laws, s = r.reference, r.laws, r.sent
+        if (ref is not None and s is not None and laws is not None and type(laws[0]) is LawStatus
+                and type(laws[1]) is LawStatus):
+            self._law_cycle(r, t, pos_us, ref, laws[0], laws[1], s)
+            return
         self._est(t, *r.position_ned_m, *r.velocity_ned_m_s, *r.acceleration_ned_m_s2, *r.q_wxyz,
                   *r.angular_velocity_frd_rad_s, pos_us, age, r.attitude_age_s, r.position_valid, r.attitude_valid)
         ref = r.reference
@@ -272,6 +282,34 @@ class _Encoder:
         if s is not None:
             self.command(t, s)
 
+    def _law_cycle(self, r: CycleRecord, t: int, pos_us: int, ref: PositionReference, a: LawStatus, b: LawStatus,
+                   s: SentSetpoint) -> None:
+        """A cycle in which both laws ran and a setpoint went out (the flight's usual cycle): its
+        five uamctl records in one pack, then the PX4-named topics that are due."""
+        p, v, acc = ref.position_ned_m, ref.velocity_ned_m_s, ref.acceleration_ned_m_s2
+        yaw, yaw_rate = ref.yaw_rad, ref.yaw_rate_rad_s
+        self._block(
+            *self._h_est, t, *r.position_ned_m, *r.velocity_ned_m_s, *r.acceleration_ned_m_s2, *r.q_wxyz,
+            *r.angular_velocity_frd_rad_s, pos_us, r.position_age_s, r.attitude_age_s, r.position_valid,
+            r.attitude_valid,
+            *self._h_ref, t, *p, *v, *acc, yaw, yaw_rate,
+            *self._h_pos, t, *a.error, *a.error_rate, *a.sliding_variable, *a.integral, *a.adaptive_gain, *a.output,
+            *a.saturated, *a.terminal_bounded, a.saturated_steps, a.updates,
+            *self._h_att, t, *b.error, *b.error_rate, *b.sliding_variable, *b.integral, *b.adaptive_gain, *b.output,
+            *b.saturated, *b.terminal_bounded, b.saturated_steps, b.updates,
+            *self._h_cmd, t, *s.q_wxyz, *s.body_rate_frd_rad_s, s.thrust_norm, s.type_mask, _KIND_CODE[s.kind],
+            s.message_id, *s.position_ned_m, *s.velocity_ned_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.saturated,
+            s.replaced_nonfinite)
+        if self._due(P.TRAJECTORY_SETPOINT.name, t):
+            self._traj(t, *p, *v, *acc, math.nan, math.nan, math.nan, yaw, yaw_rate)
+        if self._due(P.VEHICLE_LOCAL_POSITION_SETPOINT.name, t):
+            thrust = _NAN3
+            if s.kind is not SetpointKind.POSITION and _finite(s.q_wxyz):
+                thrust = _quat_rotate(s.q_wxyz, (0.0, 0.0, -s.thrust_norm))
+            self._lps(t, p[0], p[1], p[2], v[0], v[1], v[2], *acc, *thrust, yaw, yaw_rate)
+        if s.kind is not SetpointKind.POSITION:
+            self._px4_setpoints(t, s)
+
     def _law(self, put: Callable[..., bool], name: str, t: int, s: Any) -> None:
         if type(s) is LawStatus:   # the laws' common status: its fields in the schema's order
             put(t, *s.error, *s.error_rate, *s.sliding_variable, *s.integral, *s.adaptive_gain, *s.output,
@@ -285,8 +323,13 @@ class _Encoder:
         self._cmd(t, *s.q_wxyz, *s.body_rate_frd_rad_s, thrust, s.type_mask, _KIND_CODE[kind], s.message_id,
                   *s.position_ned_m, *s.velocity_ned_m_s, s.yaw_rad, s.yaw_rate_rad_s, s.saturated,
                   s.replaced_nonfinite)
-        if kind is SetpointKind.POSITION:
-            return
+        if kind is not SetpointKind.POSITION:
+            self._px4_setpoints(t, s)
+
+    def _px4_setpoints(self, t: int, s: SentSetpoint) -> None:
+        """vehicle_attitude_setpoint and vehicle_rates_setpoint of an attitude or rates setpoint, when due."""
+        kind = s.kind
+        thrust = s.thrust_norm
         if _finite(s.q_wxyz) and self._due(P.VEHICLE_ATTITUDE_SETPOINT.name, t):
             roll, pitch, yaw = _euler(s.q_wxyz)
             yaw_ff = s.yaw_rate_rad_s if math.isfinite(s.yaw_rate_rad_s) else 0.0

@@ -28,7 +28,7 @@ from uamctl.flight.arm import ArmRunner
 from uamctl.flight.core import Controller, FlightCore, Mission, RecordSink
 from uamctl.flight.loop import FixedRateLoop, IdleCollector, LoopTiming
 from uamctl.flight.metrics import TrackingMetrics, tracking_metrics
-from uamctl.flight.types import FrameDirection
+from uamctl.flight.types import FRAME_DIRECTIONS
 from uamctl.link.client import LinkStats as ClientLinkStats
 from uamctl.link.forward import ForwardLinks
 from uamctl.link.law_telemetry import LawTelemetry, LoopSample
@@ -206,7 +206,7 @@ async def fly(config: FlightConfig, mission: Mission, controller: Controller | N
         on_core(core)
     done = asyncio.Event()
     sink_ = core.sink
-    tlog_tap = TlogTap(lambda d, frame, now: sink_.frame(FrameDirection(d), now, frame))
+    tlog_tap = TlogTap(lambda d, frame, now: sink_.frame(FRAME_DIRECTIONS[d], now, frame))
     gcs = await _open_forward(config, forward, lambda frames: transport.write_frames(frames)) if forward else None
     tap: FrameTap = tlog_tap
     if gcs is not None:

@@ -196,3 +196,8 @@ class FrameDirection(enum.StrEnum):
 
     RX = "rx"
     TX = "tx"
+
+
+FRAME_DIRECTIONS: dict[str, FrameDirection] = {d.value: d for d in FrameDirection}
+"""The transports' tap direction ("rx"/"tx") → :class:`FrameDirection`, for the per-frame path (a
+lookup here costs ~35 ns, ``FrameDirection(d)`` ~0.8 µs: several frames a control cycle)."""

@@ -328,7 +328,7 @@ class Packer:
     packs it straight into the recorder's ring; the values are exactly what
     :meth:`~uamctl.logs.topic_schema.TopicSchema.pack` takes, flattened."""
 
-    __slots__ = ("name", "size", "written", "_st", "_pack_into", "_hdr", "_rec")
+    __slots__ = ("name", "size", "items", "written", "_st", "_pack_into", "_hdr", "_rec")
 
     def __init__(self, rec: ULogRecorder, name: str) -> None:
         schema = rec.encoder.topics[name]
@@ -336,6 +336,7 @@ class Packer:
         self._st = struct.Struct("<HBH" + schema.struct_format.removeprefix("<"))
         self._pack_into = self._st.pack_into
         self.size = self._st.size
+        self.items = len(self._st.unpack(bytes(self.size)))   # values packed, the 3 of the header included
         self.written = 0   # records packed (dropped and rejected ones not counted)
         self._hdr = (schema.size + 2, uf.DATA, rec.encoder.msg_id(name))
         self._rec = rec
@@ -371,6 +372,59 @@ class Packer:
         return True
 
 
+class BlockPacker:
+    """Several topics' D messages that are written together (a control cycle's own topics) as one
+    precompiled struct: one reservation and one ``pack_into`` for all, the same bytes as each
+    topic's :class:`Packer` would write one after the other. ``put(*values)`` takes, topic after
+    topic, its header (``headers[i]``, unpacked) then ``timestamp_us, *flat_fields``. When the
+    ring is short of room (or a value does not fit) it falls back to one topic at a time, so
+    drops and rejections are counted per record as usual."""
+
+    __slots__ = ("names", "size", "headers", "_pack_into", "_packers", "_rec")
+
+    def __init__(self, rec: ULogRecorder, names: Sequence[str]) -> None:
+        self._packers = tuple(rec.packer(name) for name in names)
+        self.names = tuple(names)
+        self._pack_into = struct.Struct(
+            "<" + "".join(p._st.format.removeprefix("<") for p in self._packers)).pack_into
+        self.size = sum(p.size for p in self._packers)
+        self.headers = tuple(p._hdr for p in self._packers)
+        self._rec = rec
+
+    def put(self, *values: Any) -> bool:
+        rec = self._rec
+        n = self.size
+        head = rec._head
+        if head + n - rec._tail > rec._cap or rec._slow:
+            return self._put_each(values)
+        pos = rec._pos
+        try:
+            self._pack_into(rec._buf, pos, *values)
+        except struct.error:
+            return self._put_each(values)   # finds and rejects the record that does not fit
+        end = pos + n
+        if end >= rec._cap:
+            rec._commit(pos, n)
+            rec._recorded += len(self._packers) - 1
+        else:
+            rec._pos = end
+            head = rec._head = head + n
+            rec._recorded += len(self._packers)
+            if head - rec._tail > rec._max_depth:
+                rec._max_depth = head - rec._tail
+        for p in self._packers:
+            p.written += 1
+        return True
+
+    def _put_each(self, values: tuple[Any, ...]) -> bool:
+        ok = True
+        i = 0
+        for p in self._packers:
+            ok = p.put(*values[i + 3:i + p.items]) and ok
+            i += p.items
+        return ok
+
+
 class ULogRecorder(_BackgroundSink):
     """Record ULog topics to a file without ever blocking the caller (see the module docstring)."""
 
@@ -394,6 +448,10 @@ class ULogRecorder(_BackgroundSink):
         if p is None:
             p = self._packers[topic] = Packer(self, topic)
         return p
+
+    def block(self, topics: Sequence[str]) -> BlockPacker:
+        """The fast path for several topics written together (see :class:`BlockPacker`)."""
+        return BlockPacker(self, topics)
 
     def record(self, topic: str, timestamp_us: int, values: Sequence[object]) -> bool:
         """Queue one record of ``topic`` (multi_id 0), fields as :meth:`TopicSchema.pack` takes
