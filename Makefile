@@ -9,16 +9,17 @@ NATIVE := $(VENV)/.native
 
 venv: $(NATIVE)
 
-$(STAMP): pyproject.toml setup.py
+$(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	touch $(STAMP)
 
-# The SITL's optional compiled pieces (setup.py, sitl/*/_*.c): rebuilt in place when their
-# sources change (the editable install built it once). Without a C compiler the build is skipped
-# and the SITL uses the Python step (the same results).
-$(NATIVE): $(STAMP) sitl/servo/_firmware.c sitl/physics/_readout.c
+# The SITL's optional compiled pieces (setup.py, sitl/*/_*.c): rebuilt in place when setup.py or
+# a source changes (the editable install built them once; a change to setup.py does not re-run
+# the whole install). Without a C compiler the build is skipped and the SITL uses the Python code
+# beside each piece (the same results).
+$(NATIVE): $(STAMP) setup.py sitl/servo/_firmware.c sitl/physics/_readout.c
 	$(BIN)/python setup.py -q build_ext --inplace
 	touch $(NATIVE)
 
