@@ -125,8 +125,9 @@ def _check_result(r, conditions, laws, n_figures):
     assert r.non_finite() == []
     assert set(r.metrics) == set(conditions)
     for cond in conditions:
-        assert set(r.metrics[cond]) == set(laws)
-        for law in laws:
+        cond_laws = laws[cond] if isinstance(laws, dict) else laws
+        assert set(r.metrics[cond]) == set(cond_laws)
+        for law in cond_laws:
             for k, v in r.metrics[cond][law].items():
                 assert not math.isnan(v), f"{cond}.{law}.{k}"
                 if not k.startswith("convergence_time"):
@@ -142,11 +143,15 @@ def _check_result(r, conditions, laws, n_figures):
 @pytest.mark.parametrize("name", ["seed000-square", "seed000-spiral"])
 def test_seed000_study_at_reduced_length(tmp_path, name):
     from uamctl.study.registry import get_study
+    from uamctl.study.seed000 import flight_rows
 
     r = get_study(name).run(StudyContext(out_dir=tmp_path, duration_scale=0.02))
     conds = ("model_nominal", "model_disturbed", "flight_nominal", "flight_disturbed")
     laws = ("gftsmc", "ftsmc", "ftsmc_alpha", "smc")
-    _check_result(r, conds, laws, 12)
+    # the flight level adds the path's own tuned gain set (uamctl/data/position_gains_seed000_PATH_tuned.toml)
+    tuned = ("gftsmc_tuned", "ftsmc_tuned")
+    assert tuple(flight_rows(name.split("-")[1])) == laws + tuned
+    _check_result(r, conds, {c: laws + tuned if c.startswith("flight") else laws for c in conds}, 12)
     assert len(r.tables) == 3
     for level in ("model", "flight"):
         for law in laws:

@@ -112,3 +112,29 @@ def test_tune_seed_sets_are_explicit_and_default_to_three():
     assert seed_set("4") == (0, 1, 2, 3) and seeds_text((0, 1, 2, 3)) == "4"
     assert seed_set("3,7, 9") == (3, 7, 9) and seeds_text((3, 7, 9)) == "3,7,9"
     assert seed_set(seeds_text((5,))) == (5,) and seed_set("5,") == (5,)
+
+
+def test_position_tracking_flies_the_square_or_the_spiral_only(tmp_path, capsys):
+    assert PositionTrackingObjective("gftsmc", mission="spiral").mission == "spiral"
+    with pytest.raises(ConfigError, match="must be one of square, spiral"):
+        PositionTrackingObjective("gftsmc", mission="circle")
+    with pytest.raises(ConfigError, match="positive number of seconds"):
+        PositionTrackingObjective("gftsmc", duration_s=0.0)
+    # --mission is the position laws' option: refused for the attitude (and arm) laws, not ignored
+    assert main(["tune", "iohtc", "--mission", "spiral", "--out", str(tmp_path / "g.toml")]) == 2
+    assert "--mission applies to the position laws" in capsys.readouterr().err
+    assert main(["tune", "ntsmc", "--mission", "square", "--out", str(tmp_path / "g.toml")]) == 2
+    assert "--mission applies to the position laws" in capsys.readouterr().err
+
+
+def test_the_cli_tunes_on_the_mission_it_is_given(monkeypatch, tmp_path):
+    import argparse
+
+    from uamctl.cli import tune as cli_tune
+
+    args = argparse.Namespace(seeds=(0, 1), mission="spiral")
+    obj = cli_tune._objective(cli_tune.target("gftsmc", "tracking", None), args)
+    assert obj.objective.mission == "spiral" and obj.objective.seeds == (0, 1)
+    assert "12 s of the spiral" in cli_tune._describe(cli_tune.target("gftsmc", "tracking", None), args)
+    args = argparse.Namespace(seeds=(0,), mission=None)
+    assert cli_tune._objective(cli_tune.target("ftsmc", "tracking", None), args).objective.mission == "square"

@@ -5,12 +5,13 @@
     uamctl tune iohtc --objective step                       # attitude law, flight plant
     uamctl tune --compare iohtc,ibssmc --objective step --executor ray
     uamctl tune --compare gftsmc,ftsmc,smc,pid --plant flight --objective tracking
+    uamctl tune --compare gftsmc,ftsmc --objective tracking --mission spiral
 
 Arm laws run in closed loop on the closed-form arm (or the SITL's MuJoCo arm) of
 :mod:`uamctl.tune.objectives`; the flight laws on the flight plant (:mod:`uamctl.tune.flight`:
 the companion law through the PX4 emulation onto MuJoCo): attitude laws on Messaoui 2023's step
 bounds then ISE/IADU (``--objective step``), position laws on a tracking objective
-(``--objective tracking``). ``pid`` names an arm, an attitude and a position law: it is the arm's
+(``--objective tracking``, on ``--mission square`` or ``spiral``). ``pid`` names an arm, an attitude and a position law: it is the arm's
 unless ``--plant flight`` (then the objective picks attitude or position). ``--compare`` gives
 every law the same optimizer, budget (generations × popsize), objective, seeds and CMA-ES seed and
 writes one gains file with every law's table. Evaluations run on ``--executor local|ray``.
@@ -50,12 +51,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="tune each law with the same optimizer, budget, objective and seeds; one gains file")
     p.add_argument("--study", default="seed004-arm", help="arm laws: whose scenario to tune on (default seed004-arm)")
     p.add_argument("--objective", choices=("tracking", "step"), default=None,
-                   help="tracking: arm: Barghandan 2023's IAE/ITAE/IADU fitness, position: RMS + IADU on the square; "
+                   help="tracking: arm: Barghandan 2023's IAE/ITAE/IADU fitness, position: RMS + IADU on --mission; "
                         "step: Messaoui 2023's step-response bounds then ISE/IADU (arm or attitude). "
                         "Default: step for attitude laws, tracking otherwise")
     p.add_argument("--plant", choices=("model", "mujoco", "flight"), default=None,
                    help="arm: closed-form model (default) or the SITL's MuJoCo arm; flight: the flight laws through "
                         "the PX4 emulation (default for the attitude and position laws)")
+    p.add_argument("--mission", choices=("square", "spiral"), default=None,
+                   help="position laws' tracking objective: the seed000 path to fly (default square); UAM-GFTSMC 2022 "
+                        "tuned a gain table per path")
     p.add_argument("--generations", type=int, default=10, help="CMA-ES generations (default 10)")
     p.add_argument("--popsize", type=int, default=8, help="candidates per generation (default 8)")
     p.add_argument("--workers", type=int, default=None, help="parallel evaluations (default: the cores)")
@@ -148,7 +152,8 @@ def _objective(t: Target, args: argparse.Namespace):  # type: ignore[no-untyped-
     from uamctl.tune.search import Assembled
 
     seeds = tuple(args.seeds)
-    inner = AttitudeStepObjective(t.law, seeds=seeds) if t.kind == "attitude" else PositionTrackingObjective(t.law, seeds=seeds)
+    inner = (AttitudeStepObjective(t.law, seeds=seeds) if t.kind == "attitude"
+             else PositionTrackingObjective(t.law, mission=_mission(args), seeds=seeds))
     return Assembled(inner, t.kind, t.law)
 
 
@@ -158,7 +163,11 @@ def _describe(t: Target, args: argparse.Namespace) -> str:
     if t.kind == "attitude":
         return (f"step on the flight plant (0.2/−0.2/0.3 rad roll/pitch/yaw step from a 2 m hover, 5 s; "
                 f"SITL seeds {list(args.seeds)})")
-    return f"tracking on the flight plant (12 s of the square from the seed000 hover; SITL seeds {list(args.seeds)})"
+    return f"tracking on the flight plant (12 s of the {_mission(args)} from the seed000 hover; SITL seeds {list(args.seeds)})"
+
+
+def _mission(args: argparse.Namespace) -> str:
+    return getattr(args, "mission", None) or "square"
 
 
 def _table(t: Target, tuned: dict[str, Any], better: bool) -> tuple[str, dict[str, Any]]:
@@ -201,6 +210,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"workers must be >= 1, got {args.workers}")
     targets = [target(n, args.objective, args.plant) for n in names]
+    if getattr(args, "mission", None) is not None and targets[0].kind != "position":
+        raise ConfigError(f"--mission applies to the position laws' tracking objective, not to {targets[0].kind} laws")
     if len({(t.kind, t.objective, t.plant) for t in targets}) > 1:
         raise ConfigError("--compare: the laws must share a kind and an objective (e.g. all attitude laws on step)")
     overrides = _bounds(args.param)
@@ -243,7 +254,8 @@ def run(args: argparse.Namespace) -> int:
             kind, full = _table(t, dict(res.tuned_gains), better)
             cmd = (f"uamctl tune {'--compare ' + args.compare if args.compare else t.law} --objective {t.objective} "
                    f"--plant {t.plant} --generations {args.generations} --popsize {args.popsize} --seed {args.seed}"
-                   + (f" --study {args.study}" if t.kind == "arm" else f" --seeds {seeds_text(args.seeds)}"))
+                   + (f" --study {args.study}" if t.kind == "arm" else f" --seeds {seeds_text(args.seeds)}")
+                   + (f" --mission {_mission(args)}" if t.kind == "position" else ""))
             budget = (f"budget: {args.generations} generations x {args.popsize} candidates + the start = "
                       f"{res.evaluations} evaluations" + ("" if t.kind == "arm" else
                                                           f", each the mean over SITL seeds {list(args.seeds)}"))

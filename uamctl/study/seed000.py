@@ -13,6 +13,12 @@ and with "parameter changes and external disturbances", at two levels reported s
   physics at 0.5 ms, companion at 250 Hz, scored on the truth. Each condition's take-off is
   flown once; the three laws continue from forked copies of the same hover.
 
+**Gains.** The paper had a gain table per path ("Parameters for FTSMC and GFTSMC", under the square
+and under the spiral), both lost in extraction: no "paper gains" row. Every row runs the registry's
+defaults (one set for both paths) except the flight level's ``gftsmc_tuned`` / ``ftsmc_tuned``: the
+path's own equal-budget tuned set (:data:`TUNED_GAINS`, ``uamctl tune --compare gftsmc,ftsmc
+--objective tracking --mission PATH``; the file's header says how it was made).
+
 Both levels start the experiment with the same initial error (``INITIAL_OFFSET_NED_M``: the paper's
 overshoot and convergence time are properties of the response to an initial error; its initial
 state was lost in extraction) and use the same disturbance (``DISTURBANCE_*``).
@@ -24,8 +30,12 @@ import math
 import multiprocessing as mp
 import os
 import time
+import tomllib
+from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,8 +56,42 @@ FTSMC_ALPHA = 1.2   # GFTSMC's default α (uamctl.control.gftsmc.GftsmcGains)
 VARIANTS = {"ftsmc_alpha": ("ftsmc", {"axis": {"alpha": FTSMC_ALPHA}}, {"alpha": FTSMC_ALPHA})}
 
 
+# the flight-level 'tuned' rows: each path's own equal-budget gain set (UAM-GFTSMC 2022 had a gain
+# table per path, both lost in extraction), written by ``uamctl tune --compare gftsmc,ftsmc --mission PATH``
+TUNED_LAWS = ("gftsmc", "ftsmc")
+TUNED_GAINS = {p: Path(__file__).resolve().parent.parent / "data" / f"position_gains_seed000_{p}_tuned.toml"
+               for p in ("square", "spiral")}
+
+
 def _law(key: str) -> str:
     return VARIANTS[key][0] if key in VARIANTS else key
+
+
+def tuned_variants(path: str, gains_file: Path | None = None) -> dict[str, tuple[str, None, dict[str, Any]]]:
+    """``{"gftsmc_tuned": (law, None, flight gains), "ftsmc_tuned": ...}`` from the path's own tuned
+    gains file (default :data:`TUNED_GAINS`); both tables are needed (a tuned law is compared with
+    a tuned baseline), each validated by the law's registry; no file: no tuned rows."""
+    from uamctl.config.schema import ConfigError
+    from uamctl.control.registry import make_position_law
+
+    f = gains_file or TUNED_GAINS[path]
+    if not f.exists():
+        return {}
+    try:
+        raw = tomllib.loads(f.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{f}: cannot read the tuned gains: {exc}") from None
+    out: dict[str, tuple[str, None, dict[str, Any]]] = {}
+    for law in TUNED_LAWS:
+        table = raw.get("position", {}).get(law)
+        if not isinstance(table, dict):
+            raise ConfigError(f"{f}: the {path}'s tuned rows need [position.{'] and [position.'.join(TUNED_LAWS)}]; "
+                              f"[position.{law}] is missing")
+        make_position_law(law, table)
+        out[f"{law}_tuned"] = (law, None, dict(table))
+    return out
+
+
 DURATION_S = 25.0
 INITIAL_OFFSET_NED_M = (-0.5, -0.5, 0.5)   # start 0.5 m behind, left of and below the path's start
 DISTURBANCE_TEXT = ("airframe mass +20 % and inertia +20 % (the laws keep the nominal values), the 0.15 kg payload "
@@ -110,8 +154,10 @@ def _run_job(job: _Job) -> tuple[_Job, Trace]:
     raise ValueError(f"unknown level {job.level!r}")
 
 
-def _flight_traces(path: str, disturbed: bool, duration_s: float, seed: int) -> list[Trace]:
-    """The three laws at flight level from one shared hover at the start point (forked copies)."""
+def _flight_traces(path: str, disturbed: bool, duration_s: float, seed: int,
+                   rows: Mapping[str, tuple[str, Mapping[str, Any] | None]]) -> list[Trace]:
+    """``rows`` (key -> (law, flight gains)) at flight level from one shared hover at the start
+    point (forked copies), in the order of ``rows``."""
     from functools import partial
 
     from uamctl.study.flight_sitl import FlightDisturbance, fork_each, prepare_hover
@@ -123,15 +169,24 @@ def _flight_traces(path: str, disturbed: bool, duration_s: float, seed: int) -> 
     (x0, y0, z0), (dx, dy, dz) = r0.position_ned_m, INITIAL_OFFSET_NED_M
     start = (x0 + dx, y0 + dy, z0 + dz)
     prepare = partial(prepare_hover, start, r0.yaw_rad, disturbance=fd, seed=seed)
-    runs = fork_each(prepare, [partial(_fly, law=law, trajectory=traj, duration_s=duration_s) for law in LAWS])
+    runs = fork_each(prepare, [partial(_fly, law=law, gains=gains, trajectory=traj, duration_s=duration_s)
+                               for law, gains in rows.values()])
     return [Trace(f.t_s, f.position_ned_m - f.position_ref_ned_m, f.position_ned_m, f.position_ref_ned_m,
                   f.force_cmd_n, f.law_saturated, f.motor_saturated, f.wall_time_s) for f in runs]
 
 
-def _fly(prep, *, law: str, trajectory, duration_s: float):  # type: ignore[no-untyped-def]
+def _fly(prep, *, law: str, gains: Mapping[str, Any] | None, trajectory, duration_s: float):  # type: ignore[no-untyped-def]
     from uamctl.study.flight_sitl import fly_position
 
-    return fly_position(prep, _law(law), trajectory, duration_s, position_gains=VARIANTS[law][2] if law in VARIANTS else None)
+    return fly_position(prep, law, trajectory, duration_s, position_gains=dict(gains) if gains is not None else None)
+
+
+def flight_rows(path: str) -> dict[str, tuple[str, Mapping[str, Any] | None]]:
+    """The flight level's rows: :data:`LAWS` (with their variants) and the path's tuned rows."""
+    rows: dict[str, tuple[str, Mapping[str, Any] | None]] = {
+        k: (_law(k), VARIANTS[k][2] if k in VARIANTS else None) for k in LAWS}
+    rows.update({k: (law, g) for k, (law, _m, g) in tuned_variants(path).items()})
+    return rows
 
 
 def run_jobs(jobs: list, worker) -> list:  # type: ignore[no-untyped-def,type-arg]
@@ -203,6 +258,7 @@ class _Seed000:
     path = ""
     name = ""
     title = ""
+    _rows: dict[str, tuple[str, ...]]
 
     def run(self, ctx: StudyContext) -> StudyResult:
         t_wall = time.perf_counter()
@@ -216,11 +272,13 @@ class _Seed000:
         traces: dict[tuple[str, str, bool], Trace] = {}
         for job, tr in run_jobs(jobs, _run_job):
             traces[(job.level, job.law, job.disturbed)] = tr
+        frows = flight_rows(self.path)
+        self._rows = {"model": LAWS, "flight": tuple(frows)}
         for dist in (False, True):
-            for law, tr in zip(LAWS, _flight_traces(self.path, dist, duration, ctx.seed), strict=True):
+            for law, tr in zip(frows, _flight_traces(self.path, dist, duration, ctx.seed, frows), strict=True):
                 traces[("flight", law, dist)] = tr
         for level in ("model", "flight"):
-            for law in LAWS:
+            for law in self._rows[level]:
                 nom, dis = traces[(level, law, False)], traces[(level, law, True)]
                 for cond, tr in ((f"{level}_nominal", nom), (f"{level}_disturbed", dis)):
                     for k, v in trace_metrics(tr).items():
@@ -242,7 +300,7 @@ class _Seed000:
     def _headline(self, res: StudyResult, level: str, paper: dict) -> Table:  # type: ignore[type-arg]
         mn, md = res.metrics[f"{level}_nominal"], res.metrics[f"{level}_disturbed"]
         rows = []
-        for law in LAWS:
+        for law in self._rows[level]:
             p = paper.get(law, {})
             a, b = mn[law], md[law]
             if self.path == "square":
@@ -285,12 +343,15 @@ class _Seed000:
                                  "weight; peak_input in the JSON keeps it)." if level == "model" else
                                  "m·a_cmd excludes gravity (the thrust conversion adds it).")
                               + " ftsmc_alpha: FTSMC on Yu & Man's fast terminal surface s = ė + αe + β⌈e⌋^(q/p) "
-                                f"(α = {FTSMC_ALPHA}, GFTSMC's); ftsmc: the pure terminal surface (α = 0)."))
+                                f"(α = {FTSMC_ALPHA}, GFTSMC's); ftsmc: the pure terminal surface (α = 0)."
+                              + (f" gftsmc_tuned / ftsmc_tuned: this path's own equal-budget tuned gains "
+                                 f"({TUNED_GAINS[self.path].name})." if level == "flight" and "gftsmc_tuned" in self._rows[level]
+                                 else "")))
 
     def _criteria(self, res: StudyResult) -> Table:
         rows = []
         for level in ("model", "flight"):
-            for law in LAWS:
+            for law in self._rows[level]:
                 a, b = res.metrics[f"{level}_nominal"][law], res.metrics[f"{level}_disturbed"][law]
                 rows.append((level, law, _f(a["steady_error_max"]), "pass" if a["accuracy_pass"] else "fail",
                              _f(a["convergence_time_s"]), _f(b["robustness_deviation"]),
@@ -309,8 +370,8 @@ class _Seed000:
         out = []
         d = ctx.out_dir / "figures"
         for level in ("model", "flight"):
-            nom = {law: traces[(level, law, False)] for law in LAWS}
-            dis = {law: traces[(level, law, True)] for law in LAWS}
+            nom = {law: traces[(level, law, False)] for law in self._rows[level]}
+            dis = {law: traces[(level, law, True)] for law in self._rows[level]}
             ref = next(iter(nom.values()))
             stem = f"{self.name}_{level}"
             out.append(path_figure(d / f"{stem}_tracking.png", f"{self.path}, {level} level, no disturbance",
@@ -329,7 +390,7 @@ class _Seed000:
             out.append(axes_figure(d / f"{stem}_deviation.png",
                                    f"{self.path}, {level} level: disturbed − nominal tracking error",
                                    {k: v.t_s for k, v in nom.items()},
-                                   {k: dis[k].error - nom[k].error for k in LAWS}, AXES, "m", band=ROBUSTNESS))
+                                   {k: dis[k].error - nom[k].error for k in nom}, AXES, "m", band=ROBUSTNESS))
         return out
 
     def _notes(self, res: StudyResult, traces: dict) -> list[str]:  # type: ignore[type-arg]
@@ -380,7 +441,29 @@ class _Seed000:
             "Flight-level GFTSMC has the integral of s (integral_gain 2 s⁻², the product default; the paper's law "
             "has none); the model level uses the paper's law (no integral).",
         ]
+        notes.append(self._tuned_note(res))
         return notes
+
+    def _tuned_note(self, res: StudyResult) -> str:
+        from uamctl.tune.gains_file import file_header
+
+        paper_gains = ("'Paper gains' rows: none — the text has two tables titled 'Parameters for FTSMC and GFTSMC', "
+                       "one under the square and one under the spiral, and their numbers are lost in extraction. ")
+        if "gftsmc_tuned" not in self._rows["flight"]:
+            return paper_gains + (f"No 'tuned' rows: {TUNED_GAINS[self.path].name} is missing (uamctl tune --compare "
+                                  f"gftsmc,ftsmc --objective tracking --mission {self.path} writes it).")
+        fn, fd = res.metrics["flight_nominal"], res.metrics["flight_disturbed"]
+
+        def row(k: str) -> str:
+            a = fn[k]
+            rms3 = math.sqrt(a["rms_x"] ** 2 + a["rms_y"] ** 2 + a["rms_z"] ** 2)
+            return (f"{k}: RMS 3-D {_f(rms3)} m, convergence to 5 cm {_f(a['convergence_time_5cm_s'])} s, steady |e| max "
+                    f"{_f(a['steady_error_max'])} m, peak m·a_cmd {_f(a['peak_input_net'])} N, Σ|Δu| "
+                    f"{_f(a['input_variation_x'] + a['input_variation_y'] + a['input_variation_z'])} N, robustness dev. "
+                    f"{_f(fd[k]['robustness_deviation'])} m")
+        return (paper_gains + f"'tuned' rows (flight level only: the tuner flies the flight plant): this path's own "
+                f"gain set, {TUNED_GAINS[self.path].name} — " + " ".join(file_header(TUNED_GAINS[self.path])) + " Flight level, "
+                "nominal: " + "; ".join(row(k) for k in ("gftsmc", "gftsmc_tuned", "ftsmc", "ftsmc_tuned")) + ".")
 
 
 class Seed000Square(_Seed000):

@@ -10,8 +10,9 @@ position laws on a tracking objective, both through the PX4 emulation (``uamctl.
   fixed constants shared by every law so the comparison is fair). The violations dominate: a law
   meets the bounds first, then smooths and tightens.
 * :class:`PositionTrackingObjective` — from the seed000 study's hover (0.5 m off the start point),
-  the position law (+ IOHTC) flies the square for ``duration_s``; ``J = RMS_3D/RMS_REF +
-  IADU/IADU_REF`` (the 3-D tracking error, and Σ|Δ(m·a_cmd)| for chattering).
+  the position law (+ IOHTC) flies ``mission`` (:data:`MISSIONS`: UAM-GFTSMC 2022's square or its
+  spiral, the two paths the paper tuned separate gain tables for) for ``duration_s``;
+  ``J = RMS_3D/RMS_REF + IADU/IADU_REF`` (the 3-D tracking error, and Σ|Δ(m·a_cmd)| for chattering).
 
 A crash, a ground contact, a tilt past 80°, non-finite numbers, gains the law refuses: :data:`FAILED`.
 Every evaluation starts from the same hover per seed: it is flown once per worker process (local
@@ -39,6 +40,7 @@ IADU_REF_NM = 50.0      # Σ|Δτ| of a 5 s step response through PX4 is tens of
 RMS_REF_M = 0.1
 IADU_FORCE_REF_N = 200.0
 TILT_CRASH_DEG = 80.0
+MISSIONS = ("square", "spiral")   # the seed000 studies' paths (uamctl.references.square / .spiral)
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,6 +162,14 @@ class PositionTrackingObjective:
     seeds: tuple[int, ...] = (0,)
     attitude_law: str = "iohtc"
     initial_offset_ned_m: tuple[float, float, float] = (-0.5, -0.5, 0.5)
+
+    def __post_init__(self) -> None:
+        from uamctl.config.schema import ConfigError
+
+        if self.mission not in MISSIONS:
+            raise ConfigError(f"position tracking mission must be one of {', '.join(MISSIONS)}, got {self.mission!r}")
+        if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
+            raise ConfigError(f"position tracking duration must be a positive number of seconds, got {self.duration_s!r}")
 
     def evaluate(self, gains: Mapping[str, Any], seed: int) -> dict[str, float]:
         from uamctl.campaign.flight import _trajectory

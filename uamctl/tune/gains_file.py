@@ -52,3 +52,15 @@ def write_text(path: Path, text: str) -> None:
         path.write_text(text)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot write gains file: {exc.strerror}") from None
+
+
+def file_header(path: Path) -> list[str]:
+    """The first comment block of a gains file (how it was made, its objectives), one entry a line."""
+    lines: list[str] = []
+    for line in path.read_text().splitlines():
+        if not line.startswith("#"):
+            if lines:
+                break
+            continue
+        lines.append(line.lstrip("# ").strip())
+    return lines
