@@ -162,14 +162,18 @@ def test_seed004_stewart_short(tmp_path):
     ctx = StudyContext(out_dir=tmp_path, duration_scale=0.06, make_figures=True, seeds=2)
     r = get_study("seed004-stewart").run(ctx)
     assert set(r.metrics) == {"noise", "noise_mm2", "noise_free"}
+    from uamctl.study import seed004_stewart as st
+
     rows = {"abstgsmc (paper reconstruction)", "abstgsmc (product)", "ansmc", "pid (six-channel)"}
-    assert set(r.metrics["noise_mm2"]) == rows
-    for row in rows:
+    tuned = set(st.tuned_rows(st.TUNED_GAINS))     # the shipped equal-budget tuned rows, one per compared row
+    assert tuned == {f"{row} (tuned)" for row in rows}
+    assert set(r.metrics["noise_mm2"]) == rows | tuned
+    for row in rows | tuned:
         m = r.metrics["noise_mm2"][row]
         assert m["seeds"] == 2
         assert m["rms_position_m_ci_low"] <= m["rms_position_m"] <= m["rms_position_m_ci_high"]
     assert r.metrics["noise_free"]["abstgsmc (paper reconstruction)"]["rms_position_m"] < 0.03
-    assert [row[1] for row in r.tables[0].rows] == [1.5, 1.5, 3.0, math.inf]
+    assert [row[1] for row in r.tables[0].rows] == [1.5, 1.5, 3.0, math.inf] * 2
     for fig in r.figures:
         assert fig.stat().st_size > 10_000
     report = write_report([r], tmp_path)
@@ -180,7 +184,8 @@ def test_seed004_stewart_short(tmp_path):
 def test_seed004_fivebar_and_seed002_mobman_short(tmp_path):
     ctx = StudyContext(out_dir=tmp_path, duration_scale=0.05, make_figures=False)
     fb = get_study("seed004-fivebar").run(ctx)
-    assert set(fb.metrics["experiment"]) == {"abstgsmc (paper reconstruction)", "abstgsmc (product)", "ansmc", "pid"}
+    rows = {"abstgsmc (paper reconstruction)", "abstgsmc (product)", "ansmc", "pid"}
+    assert set(fb.metrics["experiment"]) == rows | {f"{row} (tuned)" for row in rows}   # the shipped tuned rows
     assert not fb.non_finite()
     ctx = StudyContext(out_dir=tmp_path, duration_scale=0.005, make_figures=True)
     mm = get_study("seed002-mobman").run(ctx)
@@ -188,5 +193,9 @@ def test_seed004_fivebar_and_seed002_mobman_short(tmp_path):
     head = mm.tables[0]
     assert [r[0] for r in head.rows[:3]] == ["paper Table 2"] * 3
     assert head.rows[2][2] == SEED002_TABLE2["ntsmc"]["rms"][0]
+    # no tuned row on this plant today: said in the table and the notes, with the measured cost per evaluation
+    assert head.rows[-1][:2] == ("tuned", "not run")
+    assert any(n.startswith("'tuned' row: not run") and "CPU-s" in n for n in mm.notes)
+    assert all(mm.metrics["table2"][k]["cpu_time_s"] > 0 for k in ("ntsmc", "ctc", "pid"))
     assert all(mm.metrics["table2"][k]["rms_x"] >= 0 for k in ("ntsmc", "ctc", "pid"))
     assert (tmp_path / "seed002-mobman_table2.png").stat().st_size > 10_000

@@ -117,8 +117,10 @@ class Seed002Mobman:
             plant = MobmanMujoco(payload_kg=payload, mass_scale=scale)
             traces[cond] = {}
             for row, (law_name, gains) in LAWS.items():
+                cpu0 = time.process_time()
                 tr = run_arm(make_arm_law(law_name, model, gains), plant, reference, duration, dt_s=DT_S,
                              disturbance=_disturbance(omega))
+                res.put(cond, row, "cpu_time_s", time.process_time() - cpu0)
                 if not tr.finite:
                     res.notes.append(f"{cond}/{row}: the MuJoCo state went non-finite at t = {tr.t_s[-1]:.1f} s")
                     for k in ("rms", "iae", "itae"):
@@ -146,6 +148,8 @@ class Seed002Mobman:
             for law in LAWS:
                 m = res.metrics.get(cond, {}).get(law, {})
                 rows.append((f"ours: {cond}", law, *[m.get(f"{k}_{ax}", math.inf) for ax in "xyz" for k in ("rms", "iae", "itae")]))
+        tuned_cost = _tuned_cost(res, duration)
+        rows.append(("tuned", "not run", *["—"] * 9))
         res.tables.append(Table(
             "Mobman-NTSMC Table 2 beside ours, on the paper's plant (task space, m)", cols, tuple(rows),
             f"Ours: MuJoCo model of Table 1, {DT_S * 1000:g} ms control, 1 ms physics, {duration:g} s; the paper's gains; "
@@ -175,8 +179,25 @@ class Seed002Mobman:
         if ctx.make_figures:
             res.figures.append(_plot(ctx.out_dir / f"{self.name}_table2.png", traces["table2"],
                                      "Mobman-NTSMC on its Table 1 plant: task-space error (table2 condition)"))
+        res.notes.append(tuned_cost)
         res.notes.append(f"{len(CONDITIONS)} conditions × {len(LAWS)} laws in {time.perf_counter() - t_start:.1f} s.")
         return res
+
+
+TUNE_EVALUATIONS = 37   # the budget of the other paper-plant tunings (uamctl.tune.paper_plants: 6 generations x 6, + the start)
+
+
+def _tuned_cost(res: StudyResult, duration_s: float) -> str:
+    """Why there is no 'tuned' row, with the cost of one evaluation measured in this run."""
+    t2 = res.metrics.get("table2", {})
+    per = {law: t2[law]["cpu_time_s"] * DURATION_S / duration_s for law in ("ntsmc", "ctc", "pid") if law in t2}
+    total = sum(per.values()) * TUNE_EVALUATIONS
+    return ("'tuned' row: not run (unaffordable today on this 2-core machine shared by five jobs). One evaluation is one "
+            f"{DURATION_S:g} s run of the table2 condition: "
+            + ", ".join(f"{law} {c:.0f} CPU-s" for law, c in per.items())
+            + f" (measured in this run{'' if duration_s >= DURATION_S else f', scaled from its {duration_s:g} s'}); an equal "
+            f"{TUNE_EVALUATIONS}-evaluation budget for the three laws is {total:.0f} CPU-s ({total / 60:.0f} CPU-min). "
+            "No 'paper gains' gap: the rows above are the paper's published gains.")
 
 
 def _plot(path, runs: dict[str, tuple[ArmTrace, F64]], title: str):  # type: ignore[no-untyped-def]

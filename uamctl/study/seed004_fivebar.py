@@ -26,6 +26,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -53,6 +56,7 @@ COUNTS_PER_REV = 10_000
 BAND_M = 0.001
 PAPER_TRACKING_S = 0.4
 PAPER_MIN_ERROR_S = 0.5
+TUNED_GAINS = Path(__file__).resolve().parent.parent / "data" / "seed004_fivebar_tuned_rows.toml"
 
 
 def task_reference(t: float) -> F64:
@@ -77,51 +81,69 @@ def _quantize(q: F64) -> F64:
     return np.round(q / tick) * tick
 
 
+def study_rows() -> dict[str, tuple[str, dict[str, Any]]]:
+    """The compared rows with the study's gains (the paper's Table 2 was lost: defaults, PID placed)."""
+    return {
+        "abstgsmc (paper reconstruction)": ("abstgsmc", dict(PAPER_RECONSTRUCTION)),
+        "abstgsmc (product)": ("abstgsmc", {}),
+        "ansmc": ("ansmc", {}),
+        "pid": ("pid", pid_gains(FivebarModel(), 15.0)),
+    }
+
+
+def run_row(law_name: str, gains: Mapping[str, Any], duration_s: float) -> tuple[ArmTrace, F64, dict[str, float]]:
+    """One run of a row: (trace, task-space error, the study's scores); the study and its tuning
+    objective (:class:`uamctl.tune.paper_plants.PaperPlantObjective`) both run this."""
+    model = FivebarModel()
+    plant = FivebarMujoco()
+    tick = 2 * math.pi / COUNTS_PER_REV
+    est = KalmanVelocity(2, KalmanOptions(measurement_var=tick**2 / 12.0))
+    tr = run_arm(make_arm_law(law_name, model, gains), plant, joint_reference, duration_s, dt_s=DT_S, q0_rad=HOME_Q,
+                 measure=_quantize, estimator=est)
+    if not tr.finite:
+        inf = math.inf
+        return tr, np.full((tr.t_s.size, 2), inf), {
+            "task_convergence_time_s": inf, "task_rms_after_0.5s_m": inf, "task_peak_after_0.5s_m": inf}
+    ee = np.array([forward_kinematics(q) for q in tr.q_rad])
+    err = np.array([task_reference(float(t)) for t in tr.t_s]) - ee
+    norm = np.linalg.norm(err, axis=1)
+    after = tr.t_s >= PAPER_MIN_ERROR_S
+    jr = np.atleast_1d(rms(tr.error_rad))
+    m = {"task_convergence_time_s": float(convergence_time(tr.t_s, norm, BAND_M)),
+         "task_rms_after_0.5s_m": float(np.sqrt(np.mean(norm[after] ** 2))) if after.any() else math.inf,
+         "task_peak_after_0.5s_m": float(np.max(norm[after])) if after.any() else math.inf,
+         "task_rms_x_m": float(rms(err[:, 0])), "task_rms_y_m": float(rms(err[:, 1])),
+         "joint_rms_1_rad": float(jr[0]), "joint_rms_2_rad": float(jr[1]),
+         "torque_iadu_nm": float(np.sum(np.atleast_1d(iadu(tr.t_s, tr.torque_nm)))),
+         "saturated_fraction": float(np.mean(np.any(tr.saturated, axis=1))),
+         "constraint_violation_m": plant.constraint_violation_m()}
+    return tr, err, m
+
+
 class Seed004Fivebar:
     name = "seed004-fivebar"
     title = "Barghandan 2023's experiment on a 5-bar parallel robot (assumed parameters, MuJoCo closed chain), 0.01 s"
 
     def run(self, ctx: StudyContext) -> StudyResult:
         t_start = time.perf_counter()
-        model = FivebarModel()
-        plant = FivebarMujoco()
         duration = DURATION_S * ctx.duration_scale
         res = StudyResult(self.name, self.title,
                           "Barghandan 2023 (5-bar robot experiment, 0.01 s): tracking within 0.4 s, the error at its minimum "
                           "range within 0.5 s")
-        laws = {
-            "abstgsmc (paper reconstruction)": ("abstgsmc", dict(PAPER_RECONSTRUCTION)),
-            "abstgsmc (product)": ("abstgsmc", {}),
-            "ansmc": ("ansmc", {}),
-            "pid": ("pid", pid_gains(model, 15.0)),
-        }
-        tick = 2 * math.pi / COUNTS_PER_REV
+        from uamctl.tune.paper_plants import read_tuned
+
+        base = study_rows()
+        laws: dict[str, tuple[str, dict[str, Any]]] = dict(base)
+        laws.update({f"{row} (tuned)": (base[row][0], g) for row, g in read_tuned(TUNED_GAINS, base).items()})
         traces: dict[str, tuple[ArmTrace, F64]] = {}
         for row, (law_name, gains) in laws.items():
-            est = KalmanVelocity(2, KalmanOptions(measurement_var=tick**2 / 12.0))
-            tr = run_arm(make_arm_law(law_name, model, gains), plant, joint_reference, duration, dt_s=DT_S, q0_rad=HOME_Q,
-                         measure=_quantize, estimator=est)
+            tr, err, metrics = run_row(law_name, gains, duration)
             if not tr.finite:
                 res.notes.append(f"{row}: the MuJoCo state went non-finite at t = {tr.t_s[-1]:.2f} s")
-                for k in ("task_convergence_time_s", "task_rms_after_0.5s_m", "task_peak_after_0.5s_m"):
-                    res.put("experiment", row, k, math.inf)
-                continue
-            ee = np.array([forward_kinematics(q) for q in tr.q_rad])
-            err = np.array([task_reference(float(t)) for t in tr.t_s]) - ee
-            traces[row] = (tr, err)
-            norm = np.linalg.norm(err, axis=1)
-            after = tr.t_s >= PAPER_MIN_ERROR_S
-            res.put("experiment", row, "task_convergence_time_s", float(convergence_time(tr.t_s, norm, BAND_M)))
-            res.put("experiment", row, "task_rms_after_0.5s_m", float(np.sqrt(np.mean(norm[after] ** 2))) if after.any() else math.inf)
-            res.put("experiment", row, "task_peak_after_0.5s_m", float(np.max(norm[after])) if after.any() else math.inf)
-            res.put("experiment", row, "task_rms_x_m", float(rms(err[:, 0])))
-            res.put("experiment", row, "task_rms_y_m", float(rms(err[:, 1])))
-            jr = np.atleast_1d(rms(tr.error_rad))
-            res.put("experiment", row, "joint_rms_1_rad", float(jr[0]))
-            res.put("experiment", row, "joint_rms_2_rad", float(jr[1]))
-            res.put("experiment", row, "torque_iadu_nm", float(np.sum(np.atleast_1d(iadu(tr.t_s, tr.torque_nm)))))
-            res.put("experiment", row, "saturated_fraction", float(np.mean(np.any(tr.saturated, axis=1))))
-            res.put("experiment", row, "constraint_violation_m", plant.constraint_violation_m())
+            else:
+                traces[row] = (tr, err)
+            for k, v in metrics.items():
+                res.put("experiment", row, k, v)
         m = res.metrics.get("experiment", {})
         res.tables.append(Table(
             "The paper's experiment claims beside ours (task space)",
@@ -139,6 +161,15 @@ class Seed004Fivebar:
                 res.notes.append(f"{row}: task error into {BAND_M * 1000:g} mm at {ct:.3g} s"
                                  + (f" — the paper's 'under 0.4 s' {'reproduces' if ct < PAPER_TRACKING_S else 'does NOT reproduce'}"
                                     if row.startswith("abstgsmc") else "") + ".")
+        if any(r.endswith("(tuned)") for r in laws):
+            from uamctl.tune.gains_file import file_header as header
+
+            res.notes.append("'(tuned)' rows: every compared row tuned with the same optimizer, budget and seed on this "
+                             f"robot ({TUNED_GAINS.name}: " + " ".join(header(TUNED_GAINS)) + "). No 'paper gains' row: "
+                             "the paper's Table 2 gains were lost in extraction.")
+        else:
+            res.notes.append(f"No '(tuned)' rows: {TUNED_GAINS.name} is missing (python -m uamctl.tune.paper_plants "
+                             "seed004-fivebar writes it).")
         if ctx.make_figures and traces:
             res.figures.append(_plot(ctx.out_dir / f"{self.name}.png", traces))
         res.notes.append(f"{len(laws)} rows in {time.perf_counter() - t_start:.1f} s.")

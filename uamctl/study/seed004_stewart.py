@@ -40,7 +40,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -64,6 +66,7 @@ AMPLITUDE = np.array([0.04, 0.04, 0.03, 0.08, 0.08, 0.10])
 OMEGA = np.array([1.0, 1.0, 1.5, 1.0, 1.0, 0.8])
 PHASE = np.array([math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0])
 COORDS = ("x", "y", "z", "alpha", "beta", "gamma")
+TUNED_GAINS = Path(__file__).resolve().parent.parent / "data" / "seed004_stewart_tuned_rows.toml"
 PID_OMEGA_N = 45.0  # rad/s on the lightest leg-space mode (pid_gains says why)
 CT = "convergence_time_s"
 LAWS: dict[str, tuple[str, dict[str, object], str]] = {
@@ -148,6 +151,70 @@ def _pose_trace(tr: ArmTrace, geometry: StewartGeometry, pose_ref: Callable[[flo
     return pose, err
 
 
+def _plants(geometry: StewartGeometry) -> dict[str, StewartMujoco]:
+    return {"pose": StewartMujoco(geometry, space="pose"), "legs": StewartMujoco(geometry, space="legs")}
+
+
+def run_row(geometry: StewartGeometry, model: StewartModel, plants: dict[str, StewartMujoco], law_name: str,
+            gains: Mapping[str, Any], space: str, cond: str, seed: int, duration_s: float,
+            pref: Callable[[float], tuple[F64, F64, F64]], lref: Callable[[float], tuple[F64, F64, F64]],
+            ) -> tuple[ArmTrace, F64, F64, F64, dict[str, float]]:
+    """One run of one row in one condition (``noise``, ``noise_mm2``, ``noise_free``) and seed:
+    (trace, true pose, true pose error, leg forces, the study's scores). The study and its tuning
+    objective (:class:`uamctl.tune.paper_plants.PaperPlantObjective`) both run this."""
+    plant = plants[space]
+    if cond in NOISE_CONDITIONS:
+        var = NOISE_CONDITIONS[cond]
+        measure = _noise_measure(np.random.default_rng(seed), geometry, space, var)
+        est = KalmanVelocity(6, KalmanOptions(measurement_var=var))
+    elif cond == "noise_free":
+        measure, est = None, None  # type: ignore[assignment]
+    else:
+        raise ValueError(f"unknown condition {cond!r} (known: {', '.join(NOISE_CONDITIONS)}, noise_free)")
+    model_for = model if space == "pose" else _LegSpace(geometry, FORCE_LIMIT_N)
+    law = make_arm_law(law_name, model_for, gains)
+    tr = run_arm(law, plant, pref if space == "pose" else lref, duration_s, dt_s=DT_S,
+                 q0_rad=geometry.home if space == "pose" else geometry.leg_lengths(geometry.home),
+                 measure=measure, estimator=est)
+    if not tr.finite:
+        err = np.full((tr.t_s.size, 6), math.inf)
+        pose = err
+    elif space == "pose":
+        pose, err = tr.q_rad, tr.error_rad
+    else:
+        pose, err = _pose_trace(tr, geometry, pref)
+    ok = tr.finite and bool(np.isfinite(err).all())  # a diverged run or legs out of the workspace
+    ct = np.atleast_1d(convergence_time(tr.t_s, err, BAND)) if ok else np.full(6, math.inf)
+    r = np.atleast_1d(rms(err)) if ok else np.full(6, math.inf)
+    half = tr.t_s >= tr.t_s[-1] / 2
+    # leg forces: the law's output mapped as the plant maps it (pose space) or as is (legs)
+    f = tr.torque_nm if space == "legs" else np.array(
+        [geometry.leg_forces(pose[k], tr.torque_nm[k]) for k in range(tr.t_s.size)]) if ok else tr.torque_nm
+    vals = {CT: float(np.max(ct)), "rms_position_m": float(np.sqrt(np.mean(r[:3] ** 2))),
+            "rms_orientation_rad": float(np.sqrt(np.mean(r[3:] ** 2))),
+            "steady_rms_second_half": float(np.sqrt(np.mean(err[half] ** 2))) if ok else math.inf,
+            "leg_force_iadu_n": float(np.sum(np.atleast_1d(iadu(tr.t_s, f)))) if ok else math.inf,
+            "leg_force_peak_n": float(np.max(np.abs(f))) if ok else math.inf,
+            "saturated_fraction": plant.saturated_steps / max(plant.steps, 1)}
+    for j, c in enumerate(COORDS):
+        vals[f"rms_{c}"] = float(r[j])
+        vals[f"convergence_time_s_{c}"] = float(ct[j])
+    return tr, pose, err, f, vals
+
+
+def tuned_rows(path: Path) -> dict[str, tuple[str, dict[str, Any], str]]:
+    """The '(tuned)' rows from the packaged gains file (:data:`TUNED_GAINS`, written by
+    ``python -m uamctl.tune.paper_plants seed004-stewart``): one table per study row, each
+    validated by its law's registry; no file: no tuned rows (the report says so)."""
+    from uamctl.tune.paper_plants import read_tuned
+
+    out = {}
+    for row, gains in read_tuned(path, LAWS).items():
+        law_name, _g, space = LAWS[row]
+        out[f"{row} (tuned)"] = (law_name, gains, space)
+    return out
+
+
 class Seed004Stewart:
     name = "seed004-stewart"
     title = "Barghandan 2023 on its Stewart platform (Appendix B, MuJoCo): ABST-GSMC vs ANSMC vs six-channel PID, noise var 0.0005, 5 ms"
@@ -169,51 +236,20 @@ class Seed004Stewart:
         res = StudyResult(self.name, self.title,
                           "Barghandan 2023 (Stewart platform of its Appendix B, simulation, measurement noise variance 0.0005 "
                           "at 5 ms): tracking error to zero in < 1.5 s (proposed), 3 s (ANSMC), never (PID)")
-        plants = {"pose": StewartMujoco(geometry, space="pose"), "legs": StewartMujoco(geometry, space="legs")}
+        plants = _plants(geometry)
         per_seed: dict[str, dict[str, dict[str, list[float]]]] = {}
         example: dict[str, dict[str, tuple[ArmTrace, F64, F64, F64]]] = {}
+        rows_all = dict(LAWS)
+        rows_all.update(tuned_rows(TUNED_GAINS))
         for cond in (*NOISE_CONDITIONS, "noise_free"):
             per_seed[cond] = {}
             example[cond] = {}
-            for row, (law_name, gains, space) in LAWS.items():
+            for row, (law_name, gains, space) in rows_all.items():
                 per_seed[cond][row] = {}
-                plant = plants[space]
-                g = gains_pid if law_name == "pid" else gains
-                model_for = model if space == "pose" else _LegSpace(geometry, FORCE_LIMIT_N)
+                g = gains_pid if law_name == "pid" and not gains else gains
                 for seed in (seeds if cond in NOISE_CONDITIONS else seeds[:1]):
-                    if cond in NOISE_CONDITIONS:
-                        var = NOISE_CONDITIONS[cond]
-                        measure = _noise_measure(np.random.default_rng(seed), geometry, space, var)
-                        est = KalmanVelocity(6, KalmanOptions(measurement_var=var))
-                    else:
-                        measure, est = None, None  # type: ignore[assignment]
-                    law = make_arm_law(law_name, model_for, g)
-                    tr = run_arm(law, plant, pref if space == "pose" else lref, duration, dt_s=DT_S,
-                                 q0_rad=home if space == "pose" else geometry.leg_lengths(home),
-                                 measure=measure, estimator=est)
-                    if not tr.finite:
-                        err = np.full((tr.t_s.size, 6), math.inf)
-                        pose = err
-                    elif space == "pose":
-                        pose, err = tr.q_rad, tr.error_rad
-                    else:
-                        pose, err = _pose_trace(tr, geometry, pref)
-                    ok = tr.finite and bool(np.isfinite(err).all())  # a diverged run or legs out of the workspace
-                    ct = np.atleast_1d(convergence_time(tr.t_s, err, BAND)) if ok else np.full(6, math.inf)
-                    r = np.atleast_1d(rms(err)) if ok else np.full(6, math.inf)
-                    half = tr.t_s >= tr.t_s[-1] / 2
-                    # leg forces: the law's output mapped as the plant maps it (pose space) or as is (legs)
-                    f = tr.torque_nm if space == "legs" else np.array(
-                        [geometry.leg_forces(pose[k], tr.torque_nm[k]) for k in range(tr.t_s.size)]) if ok else tr.torque_nm
-                    vals = {CT: float(np.max(ct)), "rms_position_m": float(np.sqrt(np.mean(r[:3] ** 2))),
-                            "rms_orientation_rad": float(np.sqrt(np.mean(r[3:] ** 2))),
-                            "steady_rms_second_half": float(np.sqrt(np.mean(err[half] ** 2))) if ok else math.inf,
-                            "leg_force_iadu_n": float(np.sum(np.atleast_1d(iadu(tr.t_s, f)))) if ok else math.inf,
-                            "leg_force_peak_n": float(np.max(np.abs(f))) if ok else math.inf,
-                            "saturated_fraction": plant.saturated_steps / max(plant.steps, 1)}
-                    for j, c in enumerate(COORDS):
-                        vals[f"rms_{c}"] = float(r[j])
-                        vals[f"convergence_time_s_{c}"] = float(ct[j])
+                    tr, pose, err, f, vals = run_row(geometry, model, plants, law_name, g, space, cond, seed, duration,
+                                                     pref, lref)
                     for k, x in vals.items():
                         per_seed[cond][row].setdefault(k, []).append(x)
                     if seed == seeds[0]:
@@ -232,7 +268,7 @@ class Seed004Stewart:
             return f"{_fmt(m[k])} [{_fmt(m[k + '_ci_low'])}, {_fmt(m[k + '_ci_high'])}]"
 
         rows = []
-        for row, (law_name, _g, _s) in LAWS.items():
+        for row, (law_name, _g, _s) in rows_all.items():
             rows.append((row, SEED004_CONVERGENCE_S[law_name],
                          *[ci(c, row, k) for c in NOISE_CONDITIONS for k in (CT, "rms_position_m", "rms_orientation_rad", "leg_force_iadu_n")],
                          _fmt(res.metrics["noise_free"][row][CT]), _fmt(res.metrics["noise_free"][row]["rms_position_m"])))
@@ -251,7 +287,7 @@ class Seed004Stewart:
             "Per coordinate RMS with the mm² noise (seed mean; m for x, y, z, rad for α, β, γ)",
             ("row", *COORDS, "leg-force peak (N)", "saturated"),
             tuple((row, *[res.metrics["noise_mm2"][row][f"rms_{c}"] for c in COORDS], res.metrics["noise_mm2"][row]["leg_force_peak_n"],
-                   res.metrics["noise_mm2"][row]["saturated_fraction"]) for row in LAWS)))
+                   res.metrics["noise_mm2"][row]["saturated_fraction"]) for row in rows_all)))
         res.tables.append(Table(
             "The plant: Barghandan 2023's Appendix B as modelled",
             ("quantity", "paper (Table 3)", "model"),
@@ -274,7 +310,7 @@ class Seed004Stewart:
                 return "reproduces" if ok else "does NOT reproduce"
             res.notes.append(
                 f"{cond} (variance {var:g} m² on the leg lengths): convergence into {BAND} "
-                + ", ".join(f"{r} {_fmt(m[r][CT])} s" for r in LAWS)
+                + ", ".join(f"{r} {_fmt(m[r][CT])} s" for r in rows_all)
                 + f". The paper's claims: proposed < 1.5 s {verdict(pr < 1.5)}; PID never {verdict(math.isinf(pid))}; "
                 f"proposed faster than ANSMC {verdict(pr < an)}.")
         nz = res.metrics["noise_mm2"]
@@ -298,8 +334,20 @@ class Seed004Stewart:
             for cond in NOISE_CONDITIONS:
                 res.figures.append(_plot(ctx.out_dir / f"{self.name}_{cond}.png", example[cond], pref,
                                          f"Barghandan 2023 on its Stewart platform: {cond} (variance {NOISE_CONDITIONS[cond]:g} m² on the leg lengths), 5 ms"))
-        res.notes.append(f"{len(LAWS)} rows × {n_seeds} seeds (noise) + 1 (noise-free) in {time.perf_counter() - t_start:.1f} s.")
+        res.notes.append(_tuned_note(rows_all))
+        res.notes.append(f"{len(rows_all)} rows × {n_seeds} seeds (noise) + 1 (noise-free) in {time.perf_counter() - t_start:.1f} s.")
         return res
+
+
+def _tuned_note(rows_all: Mapping[str, object]) -> str:
+    if not any(r.endswith("(tuned)") for r in rows_all):
+        return (f"No '(tuned)' rows: {TUNED_GAINS.name} is missing (python -m uamctl.tune.paper_plants seed004-stewart "
+                "writes it).")
+    from uamctl.tune.gains_file import file_header as header
+
+    return ("'(tuned)' rows: every compared row tuned with the same optimizer, budget and seed on this plant "
+            f"({TUNED_GAINS.name}: " + " ".join(header(TUNED_GAINS)) + "). 'Paper gains' rows: none, the paper's "
+            "GA-tuned gains (its Table 1) were lost in extraction.")
 
 
 class _LegSpace:
