@@ -65,6 +65,12 @@ def test_quiet_window_gives_the_events_of_a_full_walk(seed: int) -> None:
         # the kept answer of stale_required() is the walk's over the streams as they are now
         assert fast.stale_required() == tuple(s.name for s in fast.streams.values() if s.required and s.stale), t
         stale_seen += bool(fast.stale_required())
+        counted = fast.deadlines   # (the next deadline's evaluations are not the walk's work)
+        assert fast.next_deadline() == min(
+            [fast._deadline(s, s.late_after_s) for s in fast.streams.values() if not s.late]
+            + [fast._deadline(s, s.stale_after_s) for s in fast.streams.values() if s.required and not s.stale],
+            default=math.inf), t
+        fast.deadlines = counted
         events += len(b[0]) + len(b[1])
     assert events > 10   # streams did go late and recover
     assert stale_seen > 0   # and required streams went stale (the kept answer was not always empty)

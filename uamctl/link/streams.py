@@ -100,12 +100,17 @@ class StreamMonitor:
         return math.inf
 
     def next_deadline(self) -> float:
+        # asked every cycle: the comparisons min(t, d) makes, without its call
         t = math.inf
         for s in self.streams.values():
             if not s.late:
-                t = min(t, self._deadline(s, s.late_after_s))
+                d = self._deadline(s, s.late_after_s)
+                if d < t:
+                    t = d
             if s.required and not s.stale:
-                t = min(t, self._deadline(s, s.stale_after_s))
+                d = self._deadline(s, s.stale_after_s)
+                if d < t:
+                    t = d
         return t
 
     def check(self, now_s: float) -> tuple[list[StreamState], list[StreamState]]:
