@@ -36,8 +36,9 @@ def test_seeds_for_defaults_overrides_and_deterministic_studies():
 
 
 class _Noisy:
-    """A study whose laws' metric is its noise draw plus a law offset: abstgsmc lower by 1.0 in
-    'noise' (its RMS equal to ansmc's), every law identical in 'noise_free' (deterministic)."""
+    """A study whose laws' metric is its noise draw plus a law offset: abstgsmc lower by 1.0 than
+    ansmc in 'noise' (its RMS equal to ansmc's), PID never converging, every law identical in
+    'noise_free' (deterministic)."""
 
     name = "seed004-arm"
     title = "toy"
@@ -51,7 +52,7 @@ class _Noisy:
         self.seen.append((ctx.seed, ctx.make_figures))
         e = float(np.random.default_rng(ctx.seed).normal(0.0, 0.1))
         r = StudyResult(self.name, self.title, "toy")
-        for law, off in (("abstgsmc", 0.0), ("ansmc", 1.0), ("pid", 1.0)):
+        for law, off in (("abstgsmc", 0.0), ("ansmc", 1.0), ("pid", float("inf"))):   # PID never converges
             r.put("noise", law, "convergence_time_s", 2.0 + off + e)
             r.put("noise", law, "steady_rms_second_half", 0.1 + e if law != "pid" else float("inf"))
             r.put("noise_free", law, "convergence_time_s", 1.0)
@@ -70,7 +71,10 @@ def test_repeat_study_pairs_the_seeds_and_judges_only_the_noisy_conditions(tmp_p
     assert pair["ci95"] == pytest.approx([-1.0, -1.0]) and pair["separated"]   # the noise cancels in the pairs
     rows = {(r[0], r[2], r[3]): r[-1] for r in claim_rows("seed004-arm", res)}
     assert rows[("noise", "abstgsmc < ansmc", "convergence_time_s")] == "reproduces (a lower)"
-    assert rows[("noise", "abstgsmc < pid", "convergence_time_s")] == "reproduces (a lower)"
+    assert rows[("noise", "abstgsmc < pid", "convergence_time_s")] == "reproduces (pid never finite where abstgsmc is)"
+    pairs = {(r[0], r[2], r[3]): r[5] for r in claim_rows("seed004-arm", res)}
+    assert pairs[("noise", "abstgsmc < pid", "convergence_time_s")] == "0 (+6 only a finite, +0 only b)"
+    assert pairs[("noise", "abstgsmc < ansmc", "convergence_time_s")] == "6"
     assert rows[("noise", "abstgsmc < ansmc", "steady_rms_second_half")] == "no verdict: the CI includes 0"  # equal
     assert not any(c == "noise_free" for c, _, _ in rows)       # the claim is the paper's under noise
     add_to_study(first, res, "arm", 1.0, ("convergence_time_s", "steady_rms_second_half"))

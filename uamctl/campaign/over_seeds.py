@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -96,8 +97,31 @@ def claim_rows(name: str, res: CampaignResult) -> list[tuple[Any, ...]]:
                 p = _oriented(pairs, sa, sb, metric)
                 if p is None:
                     continue
-                rows.append((cond, gains, f"{sa} < {sb}", metric, cell(p), p["n"], claim_verdict(p)))
+                only_a, only_b = _one_sided(res, cond, sa, sb, metric)
+                verdict = claim_verdict(p)
+                if not p["n"] and (only_a or only_b) and not (only_a and only_b):
+                    # no pair with both finite, but one law finite in every such pair ("PID never converges"):
+                    # a verdict when that held at >= 2 seeds and never the other way
+                    if max(only_a, only_b) >= 2:
+                        verdict = (f"reproduces ({sb} never finite where {sa} is)" if only_a
+                                   else f"does not reproduce ({sa} never finite where {sb} is)")
+                extra = f" (+{only_a} only a finite, +{only_b} only b)" if only_a or only_b else ""
+                rows.append((cond, gains, f"{sa} < {sb}", metric, cell(p), f"{p['n']}{extra}", verdict))
     return rows
+
+
+def _one_sided(res: CampaignResult, cond: str, a: str, b: str, metric: str) -> tuple[int, int]:
+    """Runs where only ``a``'s metric is finite (b: inf, e.g. never converged), and the other way."""
+    by = {(r.law, r.index): r.metrics.get(metric, math.nan) for r in res.records
+          if r.status == "ok" and r.condition == cond and r.law in (a, b)}
+    only_a = only_b = 0
+    for i in range(res.runs):
+        x, y = by.get((a, i), math.nan), by.get((b, i), math.nan)
+        if math.isnan(x) or math.isnan(y):
+            continue
+        only_a += math.isfinite(x) and not math.isfinite(y)
+        only_b += math.isfinite(y) and not math.isfinite(x)
+    return only_a, only_b
 
 
 def _gains_label(a: str, b: str) -> str:
