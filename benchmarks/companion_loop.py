@@ -65,11 +65,15 @@ class _TimedCore:
         self.core.handle_timer(now_s)
 
 
-def compute_case(mode: str, seconds: float) -> np.ndarray:
+def compute_case(mode: str, seconds: float, gc_idle: bool = False) -> np.ndarray:
+    """``gc_idle``: garbage collection as the flight loop runs it (``IdleCollector``: frozen after
+    start-up, the automatic collector off, the due collection run after each cycle, untimed);
+    otherwise CPython's automatic collector, which collects inside whichever call allocates."""
     from sitl.lockstep import Lockstep
     from uamctl.app_config import FlightConfig
     from uamctl.flight.control import LawController
     from uamctl.flight.core import FlightCore
+    from uamctl.flight.loop import IdleCollector
     from uamctl.flight.manager import State
     from uamctl.flight.missions import hover
     from uamctl.link.config import DEFAULT_STREAMS
@@ -83,12 +87,20 @@ def compute_case(mode: str, seconds: float) -> np.ndarray:
     timed = _TimedCore(core)
     samples = []
 
+    collector = IdleCollector()
+
     def sample(t: float) -> None:
         if core.manager.state is State.MISSION:
             samples.append((timed.cycle_s, timed.cycle_cpu_s))
         timed.cycle_s = timed.cycle_cpu_s = 0.0
+        collector.after_tick()   # (nothing unless gc_idle)
     with Lockstep(seed=0) as ls:
-        ls.run(timed, 60.0 + seconds, done=lambda: core.manager.terminal, hook=sample)
+        if gc_idle:
+            collector.start()
+        try:
+            ls.run(timed, 60.0 + seconds, done=lambda: core.manager.terminal, hook=sample)
+        finally:
+            collector.stop()
     if not samples:
         raise RuntimeError(f"compute case {mode}: the flight never reached its mission ({core.manager.failure})")
     return np.array(samples)   # (N, 2): wall s, CPU s per cycle
@@ -245,20 +257,24 @@ def main() -> int:
                     help="run the SITL process under SCHED_FIFO at this priority (0 = normal scheduling)")
     ap.add_argument("--quick", action="store_true", help="5 s compute cases, 0.25 min loop flights, no MAVSDK case")
     ap.add_argument("--compute-only", action="store_true", help="only the lockstep compute cases (no SITL process)")
+    ap.add_argument("--gc-idle", action="store_true",
+                    help="compute cases with garbage collection as the flight loop runs it (IdleCollector, outside the "
+                         "cycle; cases named *_gc_idle); default: CPython's automatic collector inside the timed calls")
     args = ap.parse_args()
     if args.quick:
         args.minutes = min(args.minutes, 0.25)
     compute_s = 5.0 if args.quick else 20.0
-    laws = compute_case("laws", compute_s)
-    base = compute_case("px4_position", compute_s)
-    for case, x in (("companion_cycle_gftsmc_iohtc", laws), ("companion_cycle_px4_position_baseline", base)):
+    laws = compute_case("laws", compute_s, args.gc_idle)
+    base = compute_case("px4_position", compute_s, args.gc_idle)
+    tail = "_gc_idle" if args.gc_idle else ""
+    for case, x in (("companion_cycle_gftsmc_iohtc" + tail, laws), ("companion_cycle_px4_position_baseline" + tail, base)):
         emit(case, "compute_p50", np.percentile(x[:, 0], 50) * 1e6, "us")
         emit(case, "compute_p99", np.percentile(x[:, 0], 99) * 1e6, "us")
         emit(case, "compute_cpu_p50", np.percentile(x[:, 1], 50) * 1e6, "us")
         emit(case, "compute_cpu_p99", np.percentile(x[:, 1], 99) * 1e6, "us")
-    emit("companion_cycle_gftsmc_iohtc", "ratio_p50_vs_px4_position",
+    emit("companion_cycle_gftsmc_iohtc" + tail, "ratio_p50_vs_px4_position",
          np.percentile(laws[:, 0], 50) / np.percentile(base[:, 0], 50), "x")
-    emit("companion_cycle_gftsmc_iohtc", "ratio_cpu_p50_vs_px4_position",
+    emit("companion_cycle_gftsmc_iohtc" + tail, "ratio_cpu_p50_vs_px4_position",
          np.percentile(laws[:, 1], 50) / np.percentile(base[:, 1], 50), "x")
     emit("companion_cycle", "load_average_1min", os.getloadavg()[0], "", digits=2)
     if args.compute_only:
