@@ -90,6 +90,14 @@ def test_repeat_study_pairs_the_seeds_and_judges_only_the_noisy_conditions(tmp_p
         repeat_study(s, StudyContext(out_dir=tmp_path), 1)
 
 
+def test_one_finite_pair_is_no_verdict_and_says_why():
+    from uamctl.campaign.over_seeds import claim_verdict
+    from uamctl.campaign.stats import paired
+
+    assert claim_verdict(paired([1.0, float("inf")], [2.0, float("inf")])) == "no verdict: one pair with both finite"
+    assert claim_verdict(paired([1.0, 1.5, 1.2], [2.0, 2.4, 2.1])) == "reproduces (a lower)"
+
+
 def test_study_cli_repeats_seed004_arm_over_seeds(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["study", "seed004-arm", "--seeds", "2", "--scale", "0.05", "--no-figures", "--out", str(out)]) == 0

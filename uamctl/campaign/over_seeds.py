@@ -131,7 +131,9 @@ def _gains_label(a: str, b: str) -> str:
 def claim_verdict(p: dict[str, Any]) -> str:
     """Claim "a has the lower metric" judged on the paired a − b: a verdict only where its CI excludes 0."""
     if not p.get("separated"):
-        return "no verdict: the CI includes 0" if p.get("n") else "no verdict: no pair with both finite"
+        if not p.get("n"):
+            return "no verdict: no pair with both finite"
+        return "no verdict: one pair with both finite" if p["n"] < 2 else "no verdict: the CI includes 0"
     return "reproduces (a lower)" if p["mean"] < 0 else "does not reproduce (b lower)"
 
 

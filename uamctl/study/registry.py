@@ -43,8 +43,8 @@ class SeedPolicy:
 # 10 where sensor noise, gusts or measurement noise make one run a sample (issue 14: "default >= 10
 # where noise or disturbance matters"); 1 where the plant is deterministic.
 SEEDS: dict[str, SeedPolicy] = {
-    "seed000-square": SeedPolicy(10, "campaign", "flight level: the estimator's noise and gusts differ per seed"),
-    "seed000-spiral": SeedPolicy(10, "campaign", "flight level: the estimator's noise and gusts differ per seed"),
+    "seed000-square": SeedPolicy(10, "campaign", "flight level: each seed draws the campaign's gusty, mis-modelled condition"),
+    "seed000-spiral": SeedPolicy(10, "campaign", "flight level: each seed draws the campaign's gusty, mis-modelled condition"),
     "seed001-attitude": SeedPolicy(10, "campaign", "the SITL estimator's noise (flight and gimbal-stand rows)"),
     "seed002-arm": SeedPolicy(1, "deterministic", "noise-free arm model, fixed payload and disturbance conditions"),
     "seed002-mobman": SeedPolicy(1, "deterministic", "noise-free mobile manipulator, the paper's fixed disturbance"),
