@@ -37,6 +37,7 @@ import numpy as np
 
 from uamctl.analysis.metrics import iadu, ise, rms, rpd, saturation_time
 from uamctl.analysis.stats import Interval, bootstrap_mean_ci, verdict
+from uamctl.control.iohtc import IohtcGains
 from uamctl.study.base import StudyContext, StudyResult, Table
 from uamctl.study.paper import SEED001_RPD_VS_IBSSMC_PERCENT
 from uamctl.study.seed000 import run_jobs
@@ -92,6 +93,7 @@ PRODUCT_ROWS = tuple(Row(f"{law}.product", law, PRODUCT, None, f"{law.upper()}: 
 VARPI_ROWS = tuple(_varpi_row(rd, w) for rd in ("scale", "exponent") for w in (0.5, 2.0))
 # the rows run at every seed on the stands (the must-show comparison and its product counterpart)
 SEEDED = ("iohtc.paper", "ibssmc.paper", "iohtc.product", "ibssmc.product")
+_LINEAR_RATIO = IohtcGains().linear_ratio[0]   # the product's near-zero chord half-width in υ (roll/pitch)
 
 
 def _baseline_key(row: Row) -> str:
@@ -408,7 +410,7 @@ class Seed001Attitude:
             "straight on the body (model stand) there is no such delay and the paper's form is not penalised that way.",
             "Rows: 'paper reconstruction' = the text's form (Euler errors for every law but PX4's PID, IOHTC with "
             "σ_υ = tanh in all four terms, no near-zero chord, ϖ = 1); 'product' = what uamctl flies (rotation-vector "
-            "errors, IOHTC's chord inside 4υ on roll/pitch). ϖ: the text names two constants of its smooth function "
+            f"errors, IOHTC's chord inside {_LINEAR_RATIO:g}υ on roll/pitch). ϖ: the text names two constants of its smooth function "
             "(ϖ, υ) but its formula is lost; both readings run (table above). Every law runs its registry defaults in "
             "both row sets; IBSSMC's gains are per axis like IOHTC's (same tuning freedom) but at their defaults, "
             "equal on the three axes. 'tuned' rows (with --gains FILE from uamctl tune --compare iohtc,ibssmc: the "
