@@ -169,7 +169,7 @@ class Seed004Fivebar:
                              "the paper's Table 2 gains were lost in extraction.")
         else:
             res.notes.append(f"No '(tuned)' rows: {TUNED_GAINS.name} is missing (python -m uamctl.tune.paper_plants "
-                             "seed004-fivebar writes it).")
+                             f"seed004-fivebar --out uamctl/data/{TUNED_GAINS.name} writes it).")
         if ctx.make_figures and traces:
             res.figures.append(_plot(ctx.out_dir / f"{self.name}.png", traces))
         res.notes.append(f"{len(laws)} rows in {time.perf_counter() - t_start:.1f} s.")

@@ -342,7 +342,7 @@ class Seed004Stewart:
 def _tuned_note(rows_all: Mapping[str, object]) -> str:
     if not any(r.endswith("(tuned)") for r in rows_all):
         return (f"No '(tuned)' rows: {TUNED_GAINS.name} is missing (python -m uamctl.tune.paper_plants seed004-stewart "
-                "writes it).")
+                f"--out uamctl/data/{TUNED_GAINS.name} writes it).")
     from uamctl.tune.gains_file import file_header as header
 
     return ("'(tuned)' rows: every compared row tuned with the same optimizer, budget and seed on this plant "
