@@ -669,9 +669,24 @@ class Plant:
         return self._tmax * np.maximum(self.data.act[0:4], 0.0)
 
     def on_ground(self) -> bool:
-        """A landing-gear foot bears load (its touch sensor, from the last step)."""
+        """A landing-gear foot bears load from the ground (from the last step)."""
         a = self._touch_adr
-        return bool(self.data.sensordata[a:a + 4].any())
+        return bool(self.data.sensordata[a:a + 4].any()) and self._feet_touch_ground()
+
+    def _feet_touch_ground(self) -> bool:
+        """A foot whose touch sensor reads a load is in contact with the ground geom. A foot's
+        ``touch`` sensor sums the normal force of every contact inside its site, so a gripped
+        payload swung into a foot in flight loads it too; that is not ground contact. Called only
+        when a touch sensor reads non-zero (on the ground, or such a strike), so flight costs nothing."""
+        d = self.data
+        n = int(d.ncon)
+        if n == 0:
+            return False
+        g = d.contact.geom[:n]
+        ground = self._g_ground
+        other = np.where(g[:, 0] == ground, g[:, 1], np.where(g[:, 1] == ground, g[:, 0], -1))
+        sd, a = d.sensordata, self._touch_adr
+        return any(sd[a + k] != 0.0 and bool(np.any(other == foot)) for k, foot in enumerate(self._g_feet.tolist()))
 
     def truth(self) -> TruthState:
         """Ground truth now (NED/FRD; see the module docstring for the timing of each field)."""
@@ -684,7 +699,7 @@ class Plant:
             buf, self._qpos, self._qvel, self._qacc, self._sensordata, self._act, self._gimbal, self.pivot_height_m,
             self._accel_adr, self._touch_adr, tm, kw, self._jq_arm.start, self._jv_arm.start, nj, self._payload_qpos,
             self._jq_grip)
-        return self._truth_from(buf, grip, on_ground)
+        return self._truth_from(buf, grip, on_ground and self._feet_touch_ground())
 
     def _truth_from(self, buf: np.ndarray, gripper_opening_m: float, on_ground: bool) -> TruthState:
         nj = self.n_joints
@@ -745,7 +760,7 @@ class Plant:
         flat += [kw * sq(x) for x in th]
         flat += th
         flat += (qp[a + 1], qp[a], -qp[a + 2])
-        return self._truth_from(np.array(flat), qp[self._jq_grip], any(sd[t0:t0 + 4]))
+        return self._truth_from(np.array(flat), qp[self._jq_grip], any(sd[t0:t0 + 4]) and self._feet_touch_ground())
 
     def total_mass_kg(self) -> float:
         """Mass the rotors carry now: every body of the vehicle tree plus an attached payload."""

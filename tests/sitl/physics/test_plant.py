@@ -603,3 +603,27 @@ def test_point_mass_change_keeps_the_grasp(vehicle):
     np.testing.assert_allclose(t.position_ned_m, tr.position_ned_m, atol=2e-3)
     assert np.linalg.norm(t.velocity_ned_m_s) < 0.01
     assert p.total_mass_kg() == pytest.approx(ref.total_mass_kg() + 0.13, abs=1e-9)
+
+
+def test_payload_against_a_foot_in_flight_is_not_ground_contact(vehicle):
+    """A foot's touch sensor also reads a gripped payload swung into it (seen in the seed000-square
+    campaign at 56° tilt, 2.2 m up): that is not the vehicle touching the ground."""
+    p = Plant(vehicle)
+    p.reset(position_ned_m=(0.0, 0.0, -5.0), joint_rad=STRAIGHT_DOWN)
+    m, d = p.model, p.data
+    foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "foot1")
+    payload = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "payload")
+    a = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "payload_free")])
+    # the payload (upright cylinder) 5 mm into the bottom of foot 1 (MuJoCo's world is ENU, z up)
+    top_to_centre = m.geom_size[payload][1]
+    d.qpos[a:a + 3] = d.geom_xpos[foot] - np.array([0.0, 0.0, m.geom_size[foot][0] + top_to_centre - 0.005])
+    d.qpos[a + 3:a + 7] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mj_forward(m, d)
+    p.advance(1)
+    touch = d.sensordata[p._touch_adr:p._touch_adr + 4]
+    assert touch[1] > 0.0  # the sensor is loaded (by the payload) ...
+    assert not p.on_ground() and not p.truth().on_ground and not p.truth_python().on_ground  # ... not by the ground
+    # standing on its gear (a fresh plant stands on the ground, arm at home) it is ground contact
+    p = Plant(vehicle)
+    p.advance(300)
+    assert p.on_ground() and p.truth().on_ground and p.truth_python().on_ground
