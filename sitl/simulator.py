@@ -76,6 +76,8 @@ class PlantLike(Protocol):
 
     def release_payload(self) -> None: ...
 
+    def payload_strikes_vehicle(self) -> bool: ...
+
 
 class SensorsLike(Protocol):
     """IMU, delayed estimator and battery from the truth (``sitl.sensors``)."""

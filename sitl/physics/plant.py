@@ -212,6 +212,8 @@ class Plant:
         self._update_airframe_inertial()
         self._g_ground = gid("ground")
         self._g_feet = np.array([gid(f"foot{k}") for k in range(4)])
+        self._g_payload = gid("payload")  # -1 without a payload
+        self._g_strike = np.append(self._g_feet, gid("frame"))  # what the payload may strike: gear feet, frame
         self._eq_grasp = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "grasp")
         self._payload_qpos = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "payload_free")])
         self._payload_qvel = int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "payload_free")])
@@ -673,19 +675,27 @@ class Plant:
         a = self._touch_adr
         return bool(self.data.sensordata[a:a + 4].any()) and self._feet_touch_ground()
 
+    def payload_strikes_vehicle(self) -> bool:
+        """The payload is in contact with a landing-gear foot or the frame (from the last step): a
+        gripped payload swung into the gear at a large tilt, say. The jaws and palm that hold it do
+        not count."""
+        if self._g_payload < 0:
+            return False
+        return bool(np.isin(self._touching(self._g_payload), self._g_strike).any())
+
+    def _touching(self, geom: int) -> np.ndarray:
+        """The geoms in contact with ``geom`` now (from the last step; -1 for the other contacts)."""
+        d = self.data
+        g = d.contact.geom[:int(d.ncon)]
+        return np.where(g[:, 0] == geom, g[:, 1], np.where(g[:, 1] == geom, g[:, 0], -1))
+
     def _feet_touch_ground(self) -> bool:
         """A foot whose touch sensor reads a load is in contact with the ground geom. A foot's
         ``touch`` sensor sums the normal force of every contact inside its site, so a gripped
         payload swung into a foot in flight loads it too; that is not ground contact. Called only
         when a touch sensor reads non-zero (on the ground, or such a strike), so flight costs nothing."""
-        d = self.data
-        n = int(d.ncon)
-        if n == 0:
-            return False
-        g = d.contact.geom[:n]
-        ground = self._g_ground
-        other = np.where(g[:, 0] == ground, g[:, 1], np.where(g[:, 1] == ground, g[:, 0], -1))
-        sd, a = d.sensordata, self._touch_adr
+        other = self._touching(self._g_ground)
+        sd, a = self.data.sensordata, self._touch_adr
         return any(sd[a + k] != 0.0 and bool(np.any(other == foot)) for k, foot in enumerate(self._g_feet.tolist()))
 
     def truth(self) -> TruthState:

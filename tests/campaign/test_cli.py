@@ -54,6 +54,7 @@ payload_kg = 0.05
     cell = data["gusty"]["gftsmc"]["rms_m"]
     assert cell["n"] == 2 and cell["ci95"][0] <= cell["mean"] <= cell["ci95"][1]
     assert data["gusty"]["pid"]["fail_crash"]["n"] == 2
+    assert data["gusty"]["gftsmc"]["fail_payload_strike"]["k"] == 0  # no gripped payload here
     assert "gftsmc-pid" in data["gusty"]["paired"]
     assert data["_meta"]["records_ok"] == 4 and data["_meta"]["conditions_knobs"]["gusty"]["link_loss"] == "0.02"
     report = (out / "report.md").read_text()

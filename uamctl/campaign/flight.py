@@ -23,7 +23,8 @@ mission Messaoui 2023's ISE and IADU per axis. Failure flags (0/1): ``fail_geofe
 the 3-D error ever beyond ``geofence_m``; attitude mission, which lets the vehicle drift
 horizontally by design: the height error), ``fail_saturation`` (PX4's allocator saturated longer
 than ``saturation_limit_s``), ``fail_crash`` (ground contact, a tilt beyond ``tilt_limit_deg`` or a
-non-finite state).
+non-finite state), ``fail_payload_strike`` (flight level: the gripped payload touched a landing-gear foot or
+the frame, swung into the gear at a large tilt, say).
 """
 
 from __future__ import annotations
@@ -194,6 +195,7 @@ class FlightTask:
         m["fail_geofence"] = float(not finite or m["max_error_m"] > sc.geofence_m)
         m["fail_saturation"] = float(m["motor_saturation_time_s"] > sc.saturation_limit_s)
         m["fail_crash"] = float(not finite or not f.airborne or tilt > sc.tilt_limit_deg)
+        m["fail_payload_strike"] = float(f.payload_strike)
         return m
 
     def _attitude(self, prep, law: LawSpec, sample: Mapping[str, Any]) -> dict[str, float]:  # type: ignore[no-untyped-def]
@@ -229,6 +231,7 @@ class FlightTask:
         m["fail_geofence"] = float(not finite or m["max_height_error_m"] > sc.geofence_m)
         m["fail_saturation"] = float(m["motor_saturation_time_s"] > sc.saturation_limit_s)
         m["fail_crash"] = float(not finite or not f.airborne or tilt > sc.tilt_limit_deg)
+        m["fail_payload_strike"] = float(f.payload_strike)
         return m
 
     def _model(self, law: LawSpec, sample: Mapping[str, Any]) -> dict[str, float]:

@@ -24,7 +24,7 @@ HEADLINE: dict[str, tuple[str, ...]] = {
                  "motor_saturation_time_s"),
 }
 EFFORT_TRACKING = {"position": ("input_variation", "rms_m"), "attitude": ("iadu", "ise")}
-FAILURES = ("fail_geofence", "fail_saturation", "fail_crash")
+FAILURES = ("fail_geofence", "fail_saturation", "fail_crash", "fail_payload_strike")
 
 
 def _g(v: float) -> str:

@@ -112,6 +112,7 @@ class FlightRun:
     motor_saturated: np.ndarray     # (N,) PX4 allocator: a motor at 0 or 1 (thrust or torque not achieved)
     wall_time_s: float
     airborne: bool                  # never touched the ground in the experiment phase
+    payload_strike: bool = False    # the gripped payload touched a gear foot or the frame in the experiment phase
 
 
 class ArmComFeed:
@@ -437,7 +438,7 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
     rec = _Recorder(n)
     t0 = s.sim.time_s
     log = _flight_log("position experiment", position_law, t0)
-    airborne = True
+    airborne, strike = True, False
     for k in range(n):
         t = k * dt
         ref: PositionReference = trajectory.sample(t)
@@ -452,6 +453,7 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
         aa = ctl.attitude_law.status().output
         truth = s.plant.truth()
         airborne &= not truth.on_ground
+        strike = strike or (truth.payload_attached and s.plant.payload_strikes_vehicle())
         rec.put(k, t, truth, prep.frame_offset_ned_m, ref.position_ned_m, _NO_EULER_REF, np.asarray(acc) * mass, aa,
                 sp.rates_frd_rad_s, sp.thrust_norm, truth.rotor_thrust_n, sp.saturated, s.motor_saturated())
         if log is not None:
@@ -462,7 +464,7 @@ def fly_position(prep: HoverStart, position_law: str, trajectory, duration_s: fl
         s.sim.step_until(t0 + (k + 1) * dt)
     if log is not None:
         log.close(result="flown (study flight level)" if airborne else "touched the ground")
-    return rec.result(time.perf_counter() - t_wall + prep.prepare_wall_time_s, airborne)
+    return rec.result(time.perf_counter() - t_wall + prep.prepare_wall_time_s, airborne, strike)
 
 
 class _Recorder:
@@ -488,9 +490,9 @@ class _Recorder:
         self.ls[k] = law_sat
         self.ms[k] = motor_sat
 
-    def result(self, wall: float, airborne: bool) -> FlightRun:
+    def result(self, wall: float, airborne: bool, payload_strike: bool) -> FlightRun:
         return FlightRun(self.t, self.p, self.pr, self.e, self.er, self.f, self.tq, self.thr, self.rates, self.motor,
-                         self.ls, self.ms, wall, airborne)
+                         self.ls, self.ms, wall, airborne, payload_strike)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -528,7 +530,7 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
     n = int(round(duration_s / dt))
     rec = _Recorder(n)
     t0 = s.sim.time_s
-    airborne = True
+    airborne, strike = True, False
     z_goal = float(prep.hover_point_ned_m[2])
     log = _flight_log("attitude experiment", attitude_law, t0)
     for k in range(n):
@@ -555,6 +557,7 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
         send(rc.body_rate_frd_rad_s, thrust)
         truth = s.plant.truth()
         airborne &= not truth.on_ground
+        strike = strike or (truth.payload_attached and s.plant.payload_strikes_vehicle())
         rec.put(k, t, truth, prep.frame_offset_ned_m, (math.nan, math.nan, math.nan), ref.euler_rad, (0.0, 0.0, 0.0),
                 cmd.torque_frd_nm, rc.body_rate_frd_rad_s, thrust, truth.rotor_thrust_n,
                 any(cmd.saturated) or any(rc.saturated), s.motor_saturated())
@@ -566,4 +569,4 @@ def fly_attitude(prep: HoverStart, attitude_law: str, reference, duration_s: flo
         s.sim.step_until(t0 + (k + 1) * dt)
     if log is not None:
         log.close(result="flown (study flight level)" if airborne else "touched the ground")
-    return rec.result(time.perf_counter() - t_wall + prep.prepare_wall_time_s, airborne)
+    return rec.result(time.perf_counter() - t_wall + prep.prepare_wall_time_s, airborne, strike)

@@ -605,7 +605,7 @@ def test_point_mass_change_keeps_the_grasp(vehicle):
     assert p.total_mass_kg() == pytest.approx(ref.total_mass_kg() + 0.13, abs=1e-9)
 
 
-def test_payload_against_a_foot_in_flight_is_not_ground_contact(vehicle):
+def test_payload_against_a_foot_in_flight_is_a_strike_not_ground_contact(vehicle):
     """A foot's touch sensor also reads a gripped payload swung into it (seen in the seed000-square
     campaign at 56° tilt, 2.2 m up): that is not the vehicle touching the ground."""
     p = Plant(vehicle)
@@ -623,7 +623,13 @@ def test_payload_against_a_foot_in_flight_is_not_ground_contact(vehicle):
     touch = d.sensordata[p._touch_adr:p._touch_adr + 4]
     assert touch[1] > 0.0  # the sensor is loaded (by the payload) ...
     assert not p.on_ground() and not p.truth().on_ground and not p.truth_python().on_ground  # ... not by the ground
+    assert p.payload_strikes_vehicle()  # but it is a strike
+    p.reset(position_ned_m=(0.0, 0.0, -5.0), joint_rad=STRAIGHT_DOWN)
+    p.attach_payload()
+    p.advance(20)
+    assert p.payload_attached and not p.payload_strikes_vehicle()  # held by the jaws, clear of the gear
     # standing on its gear (a fresh plant stands on the ground, arm at home) it is ground contact
     p = Plant(vehicle)
     p.advance(300)
     assert p.on_ground() and p.truth().on_ground and p.truth_python().on_ground
+    assert not p.payload_strikes_vehicle()  # the payload stands on its pedestal
