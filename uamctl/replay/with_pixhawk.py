@@ -281,10 +281,10 @@ def report_lines(s: SideBySide) -> list[str]:
     b = s.base
     lines = [f"companion {s.companion_path} beside PX4 {s.pixhawk_path}"]
     if b.method == "timesync":
-        lines.append(f"time base: TIMESYNC, PX4 clock = companion log clock + {b.offset_us / 1e6:.6f} s "
+        lines.append(f"time base: TIMESYNC, PX4 clock = companion log clock {'+' if b.offset_us >= 0 else '−'} {abs(b.offset_us) / 1e6:.6f} s "
                      f"(logged offsets spread {b.offset_spread_us / 1e3:.3f} ms)")
     else:
-        lines.append(f"time base: matched setpoints, PX4 clock = companion log clock + {b.offset_us / 1e6:.6f} s")
+        lines.append(f"time base: matched setpoints, PX4 clock = companion log clock {'+' if b.offset_us >= 0 else '−'} {abs(b.offset_us) / 1e6:.6f} s")
     lo, hi = s.window_s
     lines.append(f"overlap on PX4's clock: {lo:.2f} – {hi:.2f} s ({hi - lo:.1f} s)")
     lines.append(f"PX4 rate setpoints logged in OFFBOARD while the companion sent body rates: "
