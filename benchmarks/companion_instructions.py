@@ -38,7 +38,7 @@ def _wait_for(path: Path) -> None:
 def child(mode: str, flags: Path, n_max: int) -> int:
     """Run under callgrind: replay to the mission, wait for the parent at its start and end."""
     sys.path.insert(0, str(ROOT / "tests" / "flight"))
-    from cycle_replay import load, make_core
+    from cycle_replay import load, make_core, step
 
     from uamctl.flight.manager import State
 
@@ -51,12 +51,7 @@ def child(mode: str, flags: Path, n_max: int) -> int:
             print("on", flush=True)
             _wait_for(flags / "on")
             on = True
-        for f in frames:
-            core.receive_data(f, t)
-        if t >= core.next_deadline():
-            core.handle_timer(t)
-        core.tick(t)
-        core.data_to_send()
+        step(core, frames, t)
         if on:
             n += 1
             if n >= n_max or core.manager.state is not State.MISSION:

@@ -225,7 +225,7 @@ def replay_on_off(out_dir: str, repeats: int) -> dict[str, tuple[float, float]]:
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flight"))
-    from cycle_replay import load, make_core
+    from cycle_replay import load, make_core, step
 
     from uamctl.flight.flight_log import FlightRecorder
     from uamctl.flight.manager import State
@@ -245,12 +245,7 @@ def replay_on_off(out_dir: str, repeats: int) -> dict[str, tuple[float, float]]:
             n = 0
             for t, frames in cycles:
                 u0 = time.thread_time()
-                for f in frames:
-                    timed.receive_data(f, t)
-                if t >= core.next_deadline():
-                    core.handle_timer(t)
-                timed.tick(t)
-                timed.data_to_send()
+                step(timed, frames, t, core)
                 du = time.thread_time() - u0
                 if core.manager.state is State.MISSION:
                     cpu += du
@@ -268,7 +263,7 @@ def _replay_child(case: str, flags: str, n_max: int) -> None:
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flight"))
-    from cycle_replay import load, make_core
+    from cycle_replay import load, make_core, step
 
     from uamctl.flight.flight_log import FlightRecorder
     from uamctl.flight.manager import State
@@ -288,12 +283,7 @@ def _replay_child(case: str, flags: str, n_max: int) -> None:
         if not on and core.manager.state is State.MISSION:
             wait("on")
             on = True
-        for f in frames:
-            timed.receive_data(f, t)
-        if t >= core.next_deadline():
-            core.handle_timer(t)
-        timed.tick(t)
-        timed.data_to_send()
+        step(timed, frames, t, core)
         if on:
             n += 1
             if n >= n_max or core.manager.state is not State.MISSION:

@@ -190,17 +190,25 @@ def record_inputs(seed: int = SEED, mission_s: float = MISSION_S) -> Inputs:
                   np.cumsum([0] + [len(f) for f in frames], dtype=np.int64), b"".join(frames))
 
 
+def step(core: Any, frames: list[bytes], t: float, timers: Any = None) -> list[bytes]:
+    """One cycle as ``sitl.lockstep.exchange`` runs it: ``frames`` in, the due timers (of
+    ``timers``, default ``core``: a wrapper that times only some calls passes the bare core), the
+    tick, and what the core sends."""
+    for f in frames:
+        core.receive_data(f, t)
+    clock = core if timers is None else timers
+    if t >= clock.next_deadline():
+        clock.handle_timer(t)
+    core.tick(t)
+    return core.data_to_send()
+
+
 def replay(core: Any, cycles: list[tuple[float, list[bytes]]], after_cycle: Any = None) -> list[list[bytes]]:
-    """Feed ``cycles`` to ``core`` as ``sitl.lockstep.exchange`` does (frames, due timers, tick,
-    what it sends); ``after_cycle(k, sent)`` after each. Returns what it sent each cycle."""
+    """Feed ``cycles`` to ``core`` one :func:`step` each; ``after_cycle(k, sent)`` after each.
+    Returns what it sent each cycle."""
     out = []
     for k, (t, frames) in enumerate(cycles):
-        for f in frames:
-            core.receive_data(f, t)
-        if t >= core.next_deadline():
-            core.handle_timer(t)
-        core.tick(t)
-        sent = core.data_to_send()
+        sent = step(core, frames, t)
         if after_cycle is not None:
             after_cycle(k, sent)
         out.append(sent)
