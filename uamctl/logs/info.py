@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uamctl.logs.naming import start_from_name
 from uamctl.logs.tlog import TlogFile, read_tlog
 from uamctl.logs.ulog_format import MAGIC
 from uamctl.logs.ulog_reader import ULogFile, read_ulog
@@ -215,5 +216,5 @@ def flight_entry(path: str | os.PathLike[str]) -> FlightEntry:
     results = [x.text[len("result: "):] for x in log.logged_strings if x.text.startswith("result: ")]
     result = results[-1] if results else ("not finished (no result logged)" if log.info.get("sys_name") == "uamctl" else "")
     damage = "; ".join(s.damage[:1])
-    return FlightEntry(p, start / 1e6 if isinstance(start, int) else float("nan"), s.duration_s, mission, result,
-                       size, damage)
+    start_s = start / 1e6 if isinstance(start, int) else start_from_name(p)   # PX4's logs: the name's start
+    return FlightEntry(p, start_s, s.duration_s, mission, result, size, damage)

@@ -11,7 +11,9 @@ the same one either.
 from __future__ import annotations
 
 import datetime as dt
+import math
 import os
+import re
 from pathlib import Path
 
 ULOG_SUFFIX = ".ulg"
@@ -52,3 +54,25 @@ def find_logs(root: str | os.PathLike[str]) -> list[Path]:
     if base.is_file():
         return [base]
     return sorted(base.rglob("*" + ULOG_SUFFIX))
+
+
+_DAY_TIME = re.compile(r"(\d{4})-(\d{2})-(\d{2})[/\\](\d{2})_(\d{2})_(\d{2})(?:_\d+)?\.ulg$")
+_PULLED = re.compile(r"log_\d+_(\d{4})-(\d{1,2})-(\d{1,2})-(\d{2})-(\d{2})-(\d{2})\.ulg$")
+
+
+def start_from_name(path: str | os.PathLike[str]) -> float:
+    """The UTC start (Unix s) a log's name says, NaN when it says none: PX4's logger names a log
+    by its start, ``<YYYY-MM-DD>/<HH_MM_SS>.ulg`` (with uamctl's ``_n`` for a second log in the
+    same second), and ``uamctl log pull`` names a downloaded one ``log_<id>_<Y-M-D-HH-MM-SS>.ulg``
+    from its LOG_ENTRY's ``time_utc``. For the logs that carry no start of their own (PX4's have
+    none without GPS time)."""
+    text = os.fspath(path)
+    m = _DAY_TIME.search(text) or _PULLED.search(text)
+    if m is None:
+        return math.nan
+    try:
+        year, month, day, hour, minute, second = (int(g) for g in m.groups())
+        t = dt.datetime(year, month, day, hour, minute, second, tzinfo=dt.UTC)
+    except ValueError:      # 2026-13-40: a name of that shape, not a date
+        return math.nan
+    return t.timestamp()
