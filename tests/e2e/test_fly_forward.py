@@ -21,8 +21,11 @@ from uamctl.flight.factory import make_controller
 HOLD = 4 << 16 | 3 << 24   # px4_custom_mode.h: AUTO (4), sub-mode LOITER (3): QGC's "Hold"
 
 
-async def _gcs(port: int, state: dict, until: asyncio.Event) -> None:
-    """Listen on ``port`` (where the companion's --forward sends), answer to where it came from."""
+async def _serve_gcs(port: int, until: asyncio.Event, act: Callable[[float, Callable[[Any], None]], None],
+                     on_message: Callable[[Any], None]) -> None:
+    """A ground station on ``port`` (where the companion's --forward sends), answering to where the
+    traffic came from: its HEARTBEAT every 0.5 s, ``act(now, send)`` each turn once it has a peer
+    (``send`` packs a pymavlink message to it), ``on_message`` for every message received."""
     loop = asyncio.get_running_loop()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", port))
@@ -30,18 +33,18 @@ async def _gcs(port: int, state: dict, until: asyncio.Event) -> None:
     mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     peer = None
     next_hb = 0.0
+
+    def send(msg: Any) -> None:
+        sock.sendto(msg.pack(mav), peer)
+
     try:
         while not until.is_set():
             now = loop.time()
-            if peer is not None and now >= next_hb:
-                sock.sendto(mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4).pack(mav), peer)
-                next_hb = now + 0.5
-            if peer is not None and state["named"].get("ps_z", 0) > 20 and not state["asked_param"]:
-                sock.sendto(mav.param_request_read_encode(1, 1, b"MPC_THR_HOVER", -1).pack(mav), peer)
-                state["asked_param"] = True
-            if state["param"] is not None and state["in_mission"] and not state["asked_mode"]:
-                sock.sendto(mav.command_long_encode(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4, 3, 0, 0, 0, 0).pack(mav), peer)
-                state["asked_mode"] = True
+            if peer is not None:
+                if now >= next_hb:
+                    send(mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+                    next_hb = now + 0.5
+                act(now, send)
             try:
                 data, addr = sock.recvfrom(65536)
             except BlockingIOError:
@@ -49,21 +52,37 @@ async def _gcs(port: int, state: dict, until: asyncio.Event) -> None:
                 continue
             peer = addr
             for msg in mav.parse_buffer(data) or []:
-                t = msg.get_type()
-                src = (msg.get_srcSystem(), msg.get_srcComponent())
-                state["types"][(*src, t)] += 1
-                if t in ("ATTITUDE_QUATERNION", "HIGHRES_IMU"):
-                    state["stamped"][bytes(msg.get_msgbuf())] += 1
-                elif t == "NAMED_VALUE_FLOAT":
-                    state["named"][msg.name] = state["named"].get(msg.name, 0) + 1
-                elif t == "PARAM_VALUE" and msg.param_id == "MPC_THR_HOVER":
-                    state["param"] = msg.param_value
-                elif t == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE:
-                    state["ack"] = msg.result
-                elif t == "HEARTBEAT" and src == (1, 1) and msg.custom_mode == HOLD:
-                    state["hold_seen"] = True
+                on_message(msg)
     finally:
         sock.close()
+
+
+async def _gcs(port: int, state: dict, until: asyncio.Event) -> None:
+    """Read the forwarded streams, ask a parameter, then command Hold in the mission."""
+    def act(now: float, send: Callable[[Any], None]) -> None:
+        if state["named"].get("ps_z", 0) > 20 and not state["asked_param"]:
+            send(mavlink.MAVLink_param_request_read_message(1, 1, b"MPC_THR_HOVER", -1))
+            state["asked_param"] = True
+        if state["param"] is not None and state["in_mission"] and not state["asked_mode"]:
+            send(mavlink.MAVLink_command_long_message(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4, 3, 0, 0, 0, 0))
+            state["asked_mode"] = True
+
+    def on_message(msg: Any) -> None:
+        t = msg.get_type()
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        state["types"][(*src, t)] += 1
+        if t in ("ATTITUDE_QUATERNION", "HIGHRES_IMU"):
+            state["stamped"][bytes(msg.get_msgbuf())] += 1
+        elif t == "NAMED_VALUE_FLOAT":
+            state["named"][msg.name] = state["named"].get(msg.name, 0) + 1
+        elif t == "PARAM_VALUE" and msg.param_id == "MPC_THR_HOVER":
+            state["param"] = msg.param_value
+        elif t == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE:
+            state["ack"] = msg.result
+        elif t == "HEARTBEAT" and src == (1, 1) and msg.custom_mode == HOLD:
+            state["hold_seen"] = True
+
+    await _serve_gcs(port, until, act, on_message)
 
 
 async def _fly_with_gcs(*, seed: int, hover_s: float, timeout_s: float,
@@ -140,42 +159,28 @@ OFFBOARD = 6 << 16   # px4_custom_mode.h: main mode OFFBOARD (6)
 
 async def _resuming_gcs(port: int, state: dict, until: asyncio.Event) -> None:
     """QGroundControl's part: Hold in the mission (uamctl steps out), then Offboard (resume)."""
-    loop = asyncio.get_running_loop()
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", port))
-    sock.setblocking(False)
-    mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-    peer = None
-    next_hb = next_offboard = 0.0
-    try:
-        while not until.is_set():
-            now = loop.time()
-            if peer is not None and now >= next_hb:
-                sock.sendto(mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4).pack(mav), peer)
-                next_hb = now + 0.5
-            if peer is not None and state["core_state"] == "mission" and not state["asked_hold"]:
-                sock.sendto(mav.command_long_encode(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4, 3, 0, 0, 0, 0).pack(mav), peer)
-                state["asked_hold"] = True
-            # QGC's mode menu: Offboard, again each second until PX4 shows it (the first is denied)
-            if (peer is not None and state["asked_hold"] and state["core_state"] in ("pilot", "reenter_stream", "reenter")
-                    and not state["offboard_again"] and now >= next_offboard):
-                sock.sendto(mav.command_long_encode(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0).pack(mav), peer)
-                state["offboard_requests"] += 1
-                next_offboard = now + 1.0
-            try:
-                data, addr = sock.recvfrom(65536)
-            except BlockingIOError:
-                await asyncio.sleep(0.003)
-                continue
-            peer = addr
-            for msg in mav.parse_buffer(data) or []:
-                if msg.get_type() == "HEARTBEAT" and (msg.get_srcSystem(), msg.get_srcComponent()) == (1, 1):
-                    if msg.custom_mode == HOLD:
-                        state["hold_seen"] = True
-                    elif msg.custom_mode == OFFBOARD and state["offboard_requests"]:
-                        state["offboard_again"] = True
-    finally:
-        sock.close()
+    next_offboard = 0.0
+
+    def act(now: float, send: Callable[[Any], None]) -> None:
+        nonlocal next_offboard
+        if state["core_state"] == "mission" and not state["asked_hold"]:
+            send(mavlink.MAVLink_command_long_message(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4, 3, 0, 0, 0, 0))
+            state["asked_hold"] = True
+        # QGC's mode menu: Offboard, again each second until PX4 shows it (the first is denied)
+        if (state["asked_hold"] and state["core_state"] in ("pilot", "reenter_stream", "reenter")
+                and not state["offboard_again"] and now >= next_offboard):
+            send(mavlink.MAVLink_command_long_message(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0))
+            state["offboard_requests"] += 1
+            next_offboard = now + 1.0
+
+    def on_message(msg: Any) -> None:
+        if msg.get_type() == "HEARTBEAT" and (msg.get_srcSystem(), msg.get_srcComponent()) == (1, 1):
+            if msg.custom_mode == HOLD:
+                state["hold_seen"] = True
+            elif msg.custom_mode == OFFBOARD and state["offboard_requests"]:
+                state["offboard_again"] = True
+
+    await _serve_gcs(port, until, act, on_message)
 
 
 async def test_ground_station_selects_offboard_to_resume_after_taking_the_vehicle() -> None:
