@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from uamctl.control.arm.types import JointLaw, JointReference, JointState
 from uamctl.model.vehicle import Vehicle
+from uamctl.study.base import save_figure
 
 F64 = NDArray[np.float64]
 Reference = Callable[[float], tuple[F64, F64, F64]]
@@ -273,10 +274,7 @@ def plot_traces(path: Path, title: str, traces: dict[str, ArmTrace], *, joints: 
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.07, top=0.92, wspace=0.3, hspace=0.12)  # tight_layout costs seconds
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)
 
 
 def plot_deviation(path: Path, title: str, pairs: dict[str, tuple[ArmTrace, ArmTrace]], *, joints: int = 3) -> Path:
@@ -299,7 +297,4 @@ def plot_deviation(path: Path, title: str, pairs: dict[str, tuple[ArmTrace, ArmT
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.16, top=0.84, wspace=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)

@@ -36,6 +36,7 @@ from uamctl.estimation.kalman import ENCODER_TICK_RAD, KalmanVelocity
 from uamctl.estimation.levant import LevantDifferentiator
 from uamctl.model.arm_plant import ServoArm
 from uamctl.study.arm_common import F64, ArmTrace, Disturbance, MujocoArm, Reference, run_arm
+from uamctl.study.base import save_figure
 
 SWEEP_DT_S = (0.0005, 0.001, 0.002, 0.005)
 VIBRATION_WINDOW_S = 0.025
@@ -134,7 +135,4 @@ def plot_sweep(path: Path, title: str, rows: tuple[SweepRow, ...]) -> Path:
     axes[0].legend(fontsize=8)
     fig.suptitle(title)
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.9, wspace=0.3)  # tight_layout costs seconds
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)

@@ -79,3 +79,13 @@ class Study(Protocol):
     title: str
 
     def run(self, ctx: StudyContext) -> StudyResult: ...
+
+
+def save_figure(fig: object, path: Path, dpi: int) -> Path:
+    """Write a study figure to ``path`` (its folder made if missing), close it, return the path."""
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)  # type: ignore[attr-defined]
+    plt.close(fig)  # type: ignore[arg-type]
+    return path

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from uamctl.study.base import save_figure
+
 _MAX_POINTS = 4000
 
 
@@ -55,10 +57,7 @@ def axes_figure(path: Path, title: str, t_by_law: Mapping[str, np.ndarray], y_by
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)
 
 
 def path_figure(path: Path, title: str, xyz_by_law: Mapping[str, np.ndarray], reference: np.ndarray) -> Path:
@@ -82,7 +81,4 @@ def path_figure(path: Path, title: str, xyz_by_law: Mapping[str, np.ndarray], re
     a.legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)

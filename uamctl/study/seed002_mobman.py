@@ -34,7 +34,7 @@ import numpy as np
 from uamctl.analysis.metrics import iadu, iae, itae, rms
 from uamctl.control.arm.registry import make_arm_law
 from uamctl.study.arm_common import F64, ArmTrace, run_arm
-from uamctl.study.base import StudyContext, StudyResult, Table
+from uamctl.study.base import StudyContext, StudyResult, Table, save_figure
 from uamctl.study.paper import SEED002_TABLE2
 from uamctl.study.plant_mobman import JOINTS, LIMITS, PAYLOAD_KG, MobmanModel, MobmanMujoco
 
@@ -219,7 +219,4 @@ def _plot(path, runs: dict[str, tuple[ArmTrace, F64]], title: str):  # type: ign
     axes[0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.06, top=0.93, hspace=0.1)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=80)

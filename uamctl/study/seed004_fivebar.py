@@ -37,7 +37,7 @@ from uamctl.control.arm.abstgsmc import PAPER_RECONSTRUCTION
 from uamctl.control.arm.registry import make_arm_law
 from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
 from uamctl.study.arm_common import F64, ArmTrace, run_arm
-from uamctl.study.base import StudyContext, StudyResult, Table
+from uamctl.study.base import StudyContext, StudyResult, Table, save_figure
 from uamctl.study.plant_fivebar import (
     HOME_EE,
     HOME_Q,
@@ -203,7 +203,4 @@ def _plot(path, traces: dict[str, tuple[ArmTrace, F64]]):  # type: ignore[no-unt
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Barghandan 2023's 5-bar experiment (assumed robot): tracking, task error, control signals", fontsize=10)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.92, wspace=0.25, hspace=0.25)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=80)

@@ -52,7 +52,7 @@ from uamctl.control.arm.registry import make_arm_law
 from uamctl.estimation.kalman import KalmanOptions, KalmanVelocity
 from uamctl.model.stewart import StewartGeometry, StewartModel
 from uamctl.study.arm_common import F64, ArmTrace, run_arm
-from uamctl.study.base import StudyContext, StudyResult, Table
+from uamctl.study.base import StudyContext, StudyResult, Table, save_figure
 from uamctl.study.paper import SEED004_CONVERGENCE_S
 from uamctl.study.plant_stewart import FORCE_LIMIT_N, LEG_PART_MASS_KG, StewartMujoco
 
@@ -398,7 +398,4 @@ def _plot(path, runs: dict[str, tuple[ArmTrace, F64, F64, F64]], pref, title: st
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.04, right=0.99, bottom=0.06, top=0.92, wspace=0.35, hspace=0.15)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=80)
